@@ -25,6 +25,9 @@ pub struct MotionConfig {
     pub pump_dwell_ms: u32,
     /// Dwell after the pump stops before moving away, ms; at least `gripper.release_delay_ms`.
     pub release_dwell_ms: u32,
+    /// Acceleration bound of every joint the planner keeps, rad/s² (a vacuum grip peels under a
+    /// hard jerk; the cubic's ends are where it accelerates most).
+    pub max_accel_rad_s2: f64,
 }
 
 impl Default for MotionConfig {
@@ -36,6 +39,7 @@ impl Default for MotionConfig {
             min_segment_ms: 100,
             pump_dwell_ms: 300,
             release_dwell_ms: 500,
+            max_accel_rad_s2: 30.0,
         }
     }
 }

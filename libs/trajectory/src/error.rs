@@ -88,6 +88,12 @@ pub enum PlanError {
         /// The value found.
         value_s: f64,
     },
+    /// `PlanOptions::max_accel_rad_s2` is NaN, zero or negative.
+    #[error("the acceleration bound must be > 0 (infinite: none), got {value_rad_s2} rad/s^2")]
+    BadMaxAccel {
+        /// The value found.
+        value_rad_s2: f64,
+    },
     /// A joint range given to `validate_limits` is not finite or has its minimum above its maximum.
     #[error("joint {joint} range [{min_rad}, {max_rad}] rad is not a finite, ordered interval")]
     BadJointRange {

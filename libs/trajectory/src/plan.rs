@@ -107,6 +107,10 @@ pub struct PlanOptions {
     /// back to ambient pressure and let the block go before the arm moves away (0.2 to 0.5 s on
     /// the seed's gripper). Inserted like `pump_dwell_s`.
     pub release_dwell_s: f64,
+    /// Acceleration bound of every joint, rad/s² (> 0; infinite: none). A segment lasts at least
+    /// `sqrt(peak_accel · |Δq| / a)` for its largest move, so short moves do not jerk (a vacuum
+    /// grip peels under a hard jerk). Linear segments have no bound to keep.
+    pub max_accel_rad_s2: f64,
 }
 
 impl Default for PlanOptions {
@@ -117,6 +121,7 @@ impl Default for PlanOptions {
             min_segment_s: 0.05,
             pump_dwell_s: 0.0,
             release_dwell_s: 0.0,
+            max_accel_rad_s2: f64::INFINITY,
         }
     }
 }
@@ -126,6 +131,11 @@ impl PlanOptions {
         if !(self.min_segment_s.is_finite() && self.min_segment_s > 0.0) {
             return Err(PlanError::BadMinSegment {
                 value_s: self.min_segment_s,
+            });
+        }
+        if self.max_accel_rad_s2.is_nan() || self.max_accel_rad_s2 <= 0.0 {
+            return Err(PlanError::BadMaxAccel {
+                value_rad_s2: self.max_accel_rad_s2,
             });
         }
         for value_s in [self.pump_dwell_s, self.release_dwell_s] {
@@ -211,6 +221,7 @@ impl Plan {
                 });
             }
             let move_s = move_duration_s(&last.q_rad, &waypoint.q_rad, limits, peak)
+                .max(accel_duration_s(&last.q_rad, &waypoint.q_rad, options))
                 .max(options.min_segment_s);
             let pump_changes = waypoint.pump_on != last.pump_on;
             last = Knot {
@@ -512,6 +523,23 @@ fn move_duration_s(from: &Joints, to: &Joints, limits: &SpeedLimits, peak: f64) 
         .zip(&limits.max_rad_s)
         .map(|((from_rad, to_rad), max_rad_s)| peak * (to_rad - from_rad).abs() / max_rad_s)
         .fold(0.0, f64::max)
+}
+
+/// The shortest segment from `from` to `to` that keeps every joint within
+/// `options.max_accel_rad_s2` (0 when the scaling or the bound sets none).
+fn accel_duration_s(from: &Joints, to: &Joints, options: &PlanOptions) -> f64 {
+    let Some(peak) = options.scaling.peak_accel() else {
+        return 0.0;
+    };
+    if !options.max_accel_rad_s2.is_finite() {
+        return 0.0;
+    }
+    let largest = from
+        .iter()
+        .zip(to)
+        .map(|(a, b)| (b - a).abs())
+        .fold(0.0, f64::max);
+    (peak * largest / options.max_accel_rad_s2).sqrt()
 }
 
 /// `t_s + duration_s`, rounded up if needed so that the segment the sampler sees, `end - t_s`, is

@@ -88,6 +88,29 @@ impl TimeScaling {
     }
 }
 
+impl TimeScaling {
+    /// The maximum of `|d²s/dτ²|` over `[0, 1]`: 6 for cubic (at both ends), `10/√3` for quintic
+    /// (at `τ = 1/2 ± √3/6`), and `None` for linear, whose velocity jumps at the knots.
+    ///
+    /// A segment that moves a joint by `Δq` in `T` seconds accelerates it at most at
+    /// `peak_accel() · |Δq| / T²`.
+    ///
+    /// ```
+    /// use trajectory::TimeScaling;
+    ///
+    /// assert_eq!(TimeScaling::Cubic.peak_accel(), Some(6.0));
+    /// assert_eq!(TimeScaling::Linear.peak_accel(), None);
+    /// ```
+    #[must_use]
+    pub fn peak_accel(self) -> Option<f64> {
+        match self {
+            Self::Linear => None,
+            Self::Cubic => Some(6.0),
+            Self::Quintic => Some(10.0 / 3f64.sqrt()),
+        }
+    }
+}
+
 /// A `u8` that names no [`TimeScaling`] (a corrupt or newer wire message).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Error)]
 #[error("unknown time scaling code {value} (expected 0 = linear, 1 = cubic, 2 = quintic)")]

@@ -55,6 +55,7 @@ fn case() -> impl Strategy<Value = Case> {
             min_segment_s,
             pump_dwell_s,
             release_dwell_s: pump_dwell_s * 1.5,
+            max_accel_rad_s2: f64::INFINITY,
         },
     );
     // Repeating a waypoint now and then exercises zero-motion segments.

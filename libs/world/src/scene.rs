@@ -11,6 +11,10 @@ use shared_types::BlockColor;
 use crate::config::WorldConfig;
 use crate::error::WorldError;
 
+/// A block is reachable if the cup also reaches this far above its top face, straight down (a
+/// grasp needs a vertical approach), mm.
+const APPROACH_MM: f64 = 25.0;
+
 /// One block of a scene, resting upright (only its yaw is free).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct BlockSpec {
@@ -41,8 +45,8 @@ pub struct SceneOptions {
     /// Least gap between two sites' footprints, mm.
     pub clearance_mm: f64,
     /// Whether every block must also be reachable by a top-down grasp of its top face
-    /// (analytical IK inside the joint limits, for some quarter turn); the seed's arm reaches
-    /// top-down only to about 230 mm.
+    /// and of the approach pose 25 mm above it (analytical IK inside the joint limits, for some
+    /// quarter turn); the seed's arm reaches top-down only to about 230 mm.
     pub top_down_reachable: bool,
 }
 
@@ -286,9 +290,15 @@ fn site_free(
     if options.top_down_reachable {
         for layer in 0..height {
             let top = [c[0], c[1], (layer as f64 + 1.0) * size];
+            let above = [c[0], c[1], top[2] + APPROACH_MM];
+            // The top face and the approach above it, at the same quarter turn.
             let reachable = grasp::top_down_quarter_turns(top, yaw)
                 .iter()
-                .any(|pose| ik::solve(&config.arm, pose, &config.start_joints_rad).is_ok());
+                .zip(grasp::top_down_quarter_turns(above, yaw).iter())
+                .any(|(at, over)| {
+                    ik::solve(&config.arm, at, &config.start_joints_rad).is_ok()
+                        && ik::solve(&config.arm, over, &config.start_joints_rad).is_ok()
+                });
             if !reachable {
                 return false;
             }

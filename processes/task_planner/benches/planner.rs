@@ -94,7 +94,7 @@ fn bench(c: &mut Criterion) {
     let scene = Scene::from_detections(&fresh, 0.5).unwrap();
     let slots = Task::Stack.slots(&cfg);
     c.bench_function("assess: 8 slots, 8 blocks", |b| {
-        b.iter(|| assess(black_box(&slots), true, &scene, &cfg, &[]));
+        b.iter(|| assess(black_box(&slots), true, &scene, &cfg, 0, &[]));
     });
     let motion = MotionPlanner::new(&cfg, &scene);
     let block = scene.blocks[0];

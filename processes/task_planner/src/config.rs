@@ -53,6 +53,16 @@ pub struct Tuning {
     pub side_preplace_mm: f64,
     /// Where task 2 puts the line.
     pub line: LineSpec,
+    /// The observing pose between moves when `observe_cup_down` is off: joints 2 to 5
+    /// (shoulder, elbow, wrist 1, wrist 2), rad; the base and the last wrist joint stay where
+    /// they are. The default (wrist 2 at -pi/4, the rest 0) is the arm straight up over its base
+    /// (the cup ~18 mm off the axis, 427 mm up): the camera above sees the whole board but the
+    /// base, and every block and the stack are one short move away (a cup-down holding pose high
+    /// over the board is only reachable reaching back over the base on this arm, and its links
+    /// cross the camera's view of the stack).
+    pub observe_rad: [f64; 4],
+    /// When `true`, the observing pose is the cup-down `[task] hold_*` pose instead.
+    pub observe_cup_down: bool,
 }
 
 impl Default for Tuning {
@@ -76,6 +86,8 @@ impl Default for Tuning {
                 angle_rad: std::f64::consts::FRAC_PI_2,
                 spacing_mm: 45.0,
             },
+            observe_rad: [0.0, 0.0, 0.0, -std::f64::consts::FRAC_PI_4],
+            observe_cup_down: false,
         }
     }
 }

@@ -128,6 +128,8 @@ pub struct Planner {
     missing: u32,
     camera_warned: bool,
     observe_alt: bool,
+    /// The placement check saw nothing once and looks again before it judges.
+    place_rechecked: bool,
     /// The previous picture, and blocks it showed that the arm hides now.
     last_scene: Option<Scene>,
     hidden: Vec<Seen>,
@@ -161,6 +163,7 @@ impl Planner {
             missing: 0,
             camera_warned: false,
             observe_alt: false,
+            place_rechecked: false,
             last_scene: None,
             hidden: Vec::new(),
             message: String::from("starting"),
@@ -187,6 +190,18 @@ impl Planner {
     /// The task's step now ([`TaskStep::Done`] or [`TaskStep::Failed`] at the end).
     pub fn task_step(&self) -> TaskStep {
         self.step
+    }
+
+    /// While the planner waits for a picture: the earliest capture time it will take, ns
+    /// (the last motion's end plus the settle time). `None` while it moves or has finished. A
+    /// lockstep harness renders a frame only when this is `Some`.
+    pub fn wants_frame_after_ns(&self) -> Option<u64> {
+        match self.phase {
+            Phase::Observing(_) | Phase::Start => {
+                Some(self.motion_end_ns.saturating_add(self.cfg.tuning.settle_ns))
+            }
+            _ => None,
+        }
     }
 
     /// One step at `now_ns` (the caller's monotonic clock, the one the inputs are stamped on).
@@ -246,22 +261,25 @@ impl Planner {
             }
         }
         let q = state.position_rad;
-        let cup = self.cfg.arm.fk(&q).position_mm();
-        let hold = self.cfg.hold_mm;
-        let off = (0..3)
-            .map(|i| (cup[i] - hold[i]).powi(2))
-            .sum::<f64>()
-            .sqrt();
-        if off <= AT_HOLD_MM {
-            self.motion_end_ns = now_ns;
-            self.observe(Check::Decide, "observing");
-            return None;
-        }
         let empty = Scene {
             frame_stamp_ns: 0,
             blocks: Vec::new(),
         };
-        match MotionPlanner::new(&self.cfg, &empty).to_hold(&q, false) {
+        let motion = MotionPlanner::new(&self.cfg, &empty);
+        let cup = self.cfg.arm.fk(&q).position_mm();
+        if let Ok(hold_q) = motion.hold_q(&q) {
+            let hold = self.cfg.arm.fk(&hold_q).position_mm();
+            let off = (0..3)
+                .map(|i| (cup[i] - hold[i]).powi(2))
+                .sum::<f64>()
+                .sqrt();
+            if off <= AT_HOLD_MM {
+                self.motion_end_ns = now_ns;
+                self.observe(Check::Decide, "observing");
+                return None;
+            }
+        }
+        match motion.to_hold(&q, false) {
             Ok(planned) => Some(self.send(now_ns, planned, MotionKind::ToHold, events)),
             Err(e) => {
                 self.fail(format!("cannot reach the holding pose: {e}"), events);
@@ -399,6 +417,15 @@ impl Planner {
             Check::Decide => self.decide(now_ns, &q, &scene, events),
             Check::Pick(m) => self.verify_pick(now_ns, &q, &scene, m, events),
             Check::Place(m) => {
+                let seen = placement_offset(&scene, m.block.color, &m.dest, self.cfg.block_size_mm);
+                if seen.is_none() && !self.place_rechecked {
+                    // One more picture before judging: the arm may still hide the place.
+                    self.place_rechecked = true;
+                    self.motion_end_ns = now_ns;
+                    self.observe(check, "looking at the placement again");
+                    return None;
+                }
+                self.place_rechecked = false;
                 self.verify_place(&scene, &m, events);
                 if self.finished() {
                     return None;
@@ -502,7 +529,14 @@ impl Planner {
         let mut unplannable = None;
         let mut first = true;
         loop {
-            let a = assess(&self.slots, self.task.stacked(), scene, &self.cfg, &skip);
+            let a = assess(
+                &self.slots,
+                self.task.stacked(),
+                scene,
+                &self.cfg,
+                self.satisfied,
+                &skip,
+            );
             if first {
                 first = false;
                 events.push(LogEvent::Observed {
@@ -552,7 +586,10 @@ impl Planner {
                     }
                     self.target = Some(color);
                     self.observe(Check::Decide, &format!("looking for {color}"));
-                    if self.missing.is_multiple_of(3) && unplannable.is_none() {
+                    if self.missing.is_multiple_of(3)
+                        && unplannable.is_none()
+                        && self.cfg.tuning.observe_cup_down
+                    {
                         // The arm may hide it: look from the mirrored holding pose (or back).
                         self.observe_alt = !self.observe_alt;
                         let [x, y, z] = self.cfg.hold_mm;

@@ -23,12 +23,12 @@ use std::f64::consts::{FRAC_PI_2, FRAC_PI_3, FRAC_PI_4, FRAC_PI_6};
 use kinematics::IkError;
 use kinematics::ik::{self, Shoulder};
 use kinematics::{Joints, Se3, grasp};
-use shared_types::MAX_KNOTS;
 use trajectory::{Plan, Waypoint};
 
 use crate::config::PlannerConfig;
 
 mod route;
+mod timing;
 use crate::error::MotionError;
 use crate::scene::{Scene, Seen, dist};
 use crate::task::Dest;
@@ -53,6 +53,8 @@ const MID_RADIUS_MM: f64 = 110.0;
 const MAX_RAISE_MM: f64 = 300.0;
 /// While carrying, the cup axis' upward component stays at most this (it never points up).
 const MAX_CUP_AXIS_Z: f64 = 0.1;
+/// Share of the speed limits (and of the acceleration bound) a side grip is carried at.
+const SIDE_GRIP_SPEED: f64 = 0.5;
 /// Cosine of the tilt up to which a top grip needs no support (18 degrees).
 const UPRIGHT_COS: f64 = 0.95;
 
@@ -154,7 +156,11 @@ impl<'a> MotionPlanner<'a> {
         at_mm: [f64; 3],
         pump_on: bool,
     ) -> Result<Planned, MotionError> {
-        let hold = self.hold_q_at(q0, at_mm)?;
+        let hold = if at_mm == self.cfg.hold_mm {
+            self.hold_q(q0)?
+        } else {
+            self.hold_q_at(q0, at_mm)?
+        };
         let mut route = Vec::new();
         // From anywhere low: straight up to the holding height first.
         let mut from = *q0;
@@ -214,7 +220,9 @@ impl<'a> MotionPlanner<'a> {
         // The soonest grasp and placement between which the block can be carried hanging
         // safely all the way (a carry that must flip the arm over is no option).
         let mut error = None;
+        let gentle = dest.layer > self.cfg.top_place_layers;
         for (q_above, q_grip) in pairs {
+            let mut carry_from = 0;
             let attempt = (|| -> Result<Vec<Waypoint>, MotionError> {
                 let mut route = Vec::new();
                 without_me.transit(q0, &q_above, false, "to the block", &mut route)?;
@@ -226,6 +234,7 @@ impl<'a> MotionPlanner<'a> {
                     let mut leg = Vec::new();
                     match carrying.arrive(&q_above, poses, &mut leg) {
                         Ok(()) => {
+                            carry_from = route.len();
                             route.extend(leg);
                             return Ok(route);
                         }
@@ -238,7 +247,14 @@ impl<'a> MotionPlanner<'a> {
                 }))
             })();
             match attempt {
-                Ok(route) => return self.finish(q0, false, route),
+                Ok(route) => {
+                    let slow = if gentle {
+                        carry_from..route.len()
+                    } else {
+                        0..0
+                    };
+                    return self.finish_gentle(q0, false, route, slow);
+                }
                 Err(e) => error = Some(e),
             }
         }
@@ -291,6 +307,7 @@ impl<'a> MotionPlanner<'a> {
             });
         };
         route.extend(self.straight(&poses.pre, &poses.place, true, false)?);
+        let released = route.len();
         let mut last = poses.place;
         for q in poses.retreat {
             route.extend(self.straight(&last, &q, false, false)?);
@@ -321,7 +338,12 @@ impl<'a> MotionPlanner<'a> {
         result?;
         route.extend(back);
         route.push(wp(hold, false));
-        self.finish(q0, true, route)
+        let slow = if dest.layer > self.cfg.top_place_layers {
+            0..released
+        } else {
+            0..0
+        };
+        self.finish_gentle(q0, true, route, slow)
     }
 
     /// Appends the carry from `from` to the pre-place pose: directly, or through the first
@@ -666,30 +688,13 @@ impl<'a> MotionPlanner<'a> {
         }
     }
 
-    fn finish(
-        &self,
-        q0: &Joints,
-        pump_on: bool,
-        route: Vec<Waypoint>,
-    ) -> Result<Planned, MotionError> {
-        let start = Waypoint {
-            q_rad: *q0,
-            pump_on,
-        };
-        let end_q = route.last().map_or(*q0, |w| w.q_rad);
-        let plan = Plan::through(&start, &route, &self.cfg.limits, &self.cfg.plan_options)?;
-        if plan.knots().len() > MAX_KNOTS {
-            return Err(MotionError::TooManyKnots {
-                knots: plan.knots().len(),
-                max: MAX_KNOTS,
-            });
-        }
-        Ok(Planned { plan, end_q })
-    }
-
     /// The holding pose `p_h`, cup down, at the quarter turn the arm reaches soonest from `from`.
-    fn hold_q(&self, from: &Joints) -> Result<Joints, MotionError> {
-        self.hold_q_at(from, self.cfg.hold_mm)
+    pub(crate) fn hold_q(&self, from: &Joints) -> Result<Joints, MotionError> {
+        if self.cfg.tuning.observe_cup_down {
+            return self.hold_q_at(from, self.cfg.hold_mm);
+        }
+        let [shoulder, elbow, wrist1, wrist2] = self.cfg.tuning.observe_rad;
+        Ok([from[0], shoulder, elbow, wrist1, wrist2, from[5]])
     }
 
     fn hold_q_at(&self, from: &Joints, at_mm: [f64; 3]) -> Result<Joints, MotionError> {

@@ -1,9 +1,11 @@
 //! The three tasks as goals (slots to fill), and the decision that compares a goal with what the
 //! camera sees and picks the next move.
 //!
-//! The decision keeps no memory of the world: it reads the whole picture each time, so the
-//! planner can start (or restart) from any state, and a fallen tower, a missed grasp or an
-//! offset placement are simply what the next picture shows.
+//! The decision reads the whole picture each time, so the planner can start (or restart) from
+//! any state, and a fallen tower, a missed grasp or an offset placement are simply what the next
+//! picture shows. Its one memory is what the camera cannot see: the layers under the top of the
+//! stack (seed Eq. 12 gives their number from the height; their colours are the ones the planner
+//! verified there before, or, after a restart, the ones nowhere else in view).
 
 use shared_types::{BlockColor, TaskKind};
 
@@ -155,13 +157,18 @@ pub struct Assessment {
     pub decision: Decision,
 }
 
-/// Compares `slots` with `scene` and picks the next move. `skip` lists blocks (by position)
-/// whose moves could not be planned this time; they are not chosen again.
+/// A slot filled by a block the camera cannot see (under the top of the stack).
+const HIDDEN: Option<usize> = Some(usize::MAX);
+
+/// Compares `slots` with `scene` and picks the next move. `believed` is how many layers of a
+/// stack the planner verified before (they may be hidden now); `skip` lists blocks (by
+/// position) whose moves could not be planned this time; they are not chosen again.
 pub fn assess(
     slots: &[Slot],
     stacked: bool,
     scene: &Scene,
     cfg: &PlannerConfig,
+    believed: usize,
     skip: &[[f64; 2]],
 ) -> Assessment {
     let s = cfg.block_size_mm;
@@ -171,9 +178,16 @@ pub fn assess(
             && b.distance_xy(slot.xy_mm) <= tol
             && (b.top_mm[2] - f64::from(slot.layer) * s).abs() < s / 3.0
     };
-    // Which block (index) fills each slot; a stack counts only from the bottom up.
+    // Which block (index) fills each slot; a stack counts only from the bottom up, and the
+    // layers under its top are hidden.
     let mut used: Vec<Option<usize>> = vec![None; slots.len()];
-    for (k, slot) in slots.iter().enumerate() {
+    let hidden = if stacked {
+        hidden_layers(slots, scene, cfg, believed)
+    } else {
+        0
+    };
+    used[..hidden].fill(HIDDEN);
+    for (k, slot) in slots.iter().enumerate().skip(hidden) {
         if stacked && k > 0 && used[k - 1].is_none() {
             break;
         }
@@ -283,13 +297,62 @@ pub fn assess(
         .iter()
         .copied()
         .min_by_key(|&i| scene.blocks_above(i, s));
-    match buried {
-        Some(i) => clear(scene.top_of_column(i, s)),
+    if let Some(i) = buried {
+        return clear(scene.top_of_column(i, s));
+    }
+    // 3. Not in view: it may be under another block. Take the top off the nearest column
+    // (two layers or more) outside the goal's slots.
+    let in_slot = |b: &Seen| {
+        slots
+            .iter()
+            .any(|sl| b.distance_xy(sl.xy_mm) < 1.15 * s + tol)
+    };
+    let column = (0..scene.blocks.len())
+        .filter(|&i| !is_used(i) && !skipped(&scene.blocks[i]))
+        .filter(|&i| scene.blocks[i].top_mm[2] > 1.5 * s && !in_slot(&scene.blocks[i]))
+        .min_by(|&a, &b| {
+            let da = scene.blocks[a].xy()[0].hypot(scene.blocks[a].xy()[1]);
+            let db = scene.blocks[b].xy()[0].hypot(scene.blocks[b].xy()[1]);
+            da.total_cmp(&db)
+        });
+    match column {
+        Some(i) => clear(i),
         None => Assessment {
             satisfied,
             decision: Decision::Missing(slot.color),
         },
     }
+}
+
+/// How many bottom layers of the stack stand hidden under its top: the top block seen at the
+/// stack location gives the height (seed Eq. 12), and each layer below it counts if the planner
+/// verified it before (`believed`) or its colour is nowhere else in view (a restart).
+fn hidden_layers(slots: &[Slot], scene: &Scene, cfg: &PlannerConfig, believed: usize) -> usize {
+    let s = cfg.block_size_mm;
+    let Some(first) = slots.first() else {
+        return 0;
+    };
+    let near = |b: &Seen| b.distance_xy(first.xy_mm) < 1.15 * s + cfg.tuning.place_tolerance_mm;
+    let Some(top) = scene
+        .blocks
+        .iter()
+        .filter(|b| near(b))
+        .max_by(|a, b| a.top_mm[2].total_cmp(&b.top_mm[2]))
+    else {
+        return 0;
+    };
+    // Heights are 0 ..= a few hundred mm: the cast cannot truncate.
+    let layers = (top.top_mm[2] / s).round().max(0.0) as usize;
+    let below = layers.saturating_sub(1).min(slots.len());
+    (0..below)
+        .take_while(|&j| {
+            j < believed
+                || !scene
+                    .blocks
+                    .iter()
+                    .any(|b| b.color == slots[j].color && !near(b))
+        })
+        .count()
 }
 
 /// Whether `block` stands where `dest` wanted it: same colour, centre within `tolerance_mm`,

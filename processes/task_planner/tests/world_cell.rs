@@ -1,6 +1,7 @@
 //! The planner's core driving the rapier world (libs/world): plans sampled at 1 kHz move a
 //! kinematic arm, the cup holds while the pump is on (and for the gripper's release delay after),
-//! and the camera is the world's truth at 30 Hz with seeded noise and 45 ms latency.
+//! and the camera is the world's truth at 30 Hz (the tops only: a block under another is hidden)
+//! with seeded noise and 45 ms latency.
 //!
 //! `cargo test -p task_planner --test world_cell` runs a few scenes; the evaluation over 20
 //! seeded scenes per task is `-- --ignored` (it prints the success rate and task times).
@@ -45,7 +46,20 @@ struct Active {
 
 fn run(seed: u64, task: Task, pre_stacked: bool, max_s: f64) -> Outcome {
     let cell = cell();
-    let pcfg = PlannerConfig::from_cell(&cell, Tuning::default()).unwrap();
+    let mut pcfg = PlannerConfig::from_cell(&cell, Tuning::default()).unwrap();
+    if let Ok(v) = std::env::var("SPEED") {
+        pcfg.limits = trajectory::SpeedLimits::new([v.parse().unwrap(); 6]).unwrap();
+    }
+    if std::env::var("OBSERVE_UP").is_ok() {
+        pcfg.tuning.observe_cup_down = false;
+    }
+    if let Ok(v) = std::env::var("ACCEL") {
+        pcfg.plan_options.max_accel_rad_s2 = v.parse().unwrap();
+    }
+    if let Ok(h) = std::env::var("HOLD") {
+        let v: Vec<f64> = h.split(',').map(|x| x.parse().unwrap()).collect();
+        pcfg.hold_mm = [v[0], v[1], v[2]];
+    }
     let mut wcfg = WorldConfig::from_cell(&cell).unwrap();
     let hold = grasp::top_down(pcfg.hold_mm, 0.0);
     wcfg.start_joints_rad = ik::solve(&pcfg.arm, &hold, &[0.0; 6]).unwrap().best();
@@ -103,7 +117,10 @@ fn run(seed: u64, task: Task, pre_stacked: bool, max_s: f64) -> Outcome {
         let load = world.grip_load();
         for e in world.step(DT_NS as f64 / 1e9, &q, vacuum).unwrap() {
             if matches!(e, world::WorldEvent::Dropped { .. }) {
-                let cup = pcfg.arm.fk(&q).position_mm();
+                let pose = pcfg.arm.fk(&q);
+                let cup = pose.position_mm();
+                println!("cup rotation {:.3}", pose.rotation);
+
                 println!(
                     "load before {load:?}, cup {cup:.1?}, plan {:?}",
                     active
@@ -128,7 +145,15 @@ fn run(seed: u64, task: Task, pre_stacked: bool, max_s: f64) -> Outcome {
                 frame_stamp_ns: t,
                 ..BlockDetectionsV1::default()
             };
-            for b in world.blocks().filter(|b| !b.held) {
+            // A camera above sees the tops only: a block under another is hidden.
+            let resting: Vec<_> = world.blocks().filter(|b| !b.held).collect();
+            let covered = |b: &world::BlockTruth| {
+                resting.iter().any(|o| {
+                    (o.top_mm[0] - b.top_mm[0]).hypot(o.top_mm[1] - b.top_mm[1]) < 0.7 * s
+                        && o.top_mm[2] > b.top_mm[2] + 0.5 * s
+                })
+            };
+            for b in resting.iter().filter(|b| !covered(b)) {
                 let mut v = b.to_block_v1(s);
                 v.x_mm += rng.gen_range(-1.0..=1.0);
                 v.y_mm += rng.gen_range(-1.0..=1.0);
@@ -164,6 +189,15 @@ fn run(seed: u64, task: Task, pre_stacked: bool, max_s: f64) -> Outcome {
             },
         );
         if let Some(PlanOut { plan_id, plan }) = out.plan {
+            if std::env::var("KNOTS").is_ok() {
+                for k in plan.knots() {
+                    let p = pcfg.arm.fk(&k.q_rad).position_mm();
+                    println!(
+                        "    knot {:6.3} s cup {:6.1?} q {:5.2?} pump {}",
+                        k.t_s, p, k.q_rad, k.pump_on
+                    );
+                }
+            }
             let first = plan.knots()[0].q_rad;
             let off = first
                 .iter()
@@ -181,6 +215,11 @@ fn run(seed: u64, task: Task, pre_stacked: bool, max_s: f64) -> Outcome {
                     plan,
                     start_ns: t,
                 });
+            }
+        }
+        if std::env::var("TRACE").is_ok() {
+            for e in &out.events {
+                println!("{:8.3} {e}", t as f64 / 1e9);
             }
         }
         last = Some(out.status);
@@ -246,7 +285,8 @@ fn evaluate(name: &str, seeds: std::ops::Range<u64>, task: Task, pre_stacked: bo
 
 #[test]
 fn stack_in_the_rapier_world() {
-    let o = run(1, Task::Stack, false, 240.0);
+    let seed = std::env::var("SEED").map_or(1, |s| s.parse().unwrap());
+    let o = run(seed, Task::Stack, std::env::var("PRE").is_ok(), 240.0);
     assert_eq!(o.step, TaskStep::Done, "{o:?}");
     assert!(o.correct, "{o:?}");
     assert_eq!((o.dropped, o.knocked), (0, 0), "{o:?}");

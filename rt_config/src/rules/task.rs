@@ -69,6 +69,13 @@ pub(super) fn motion(
         10_000,
         "ms",
     )?;
+    let accel = m.max_accel_rad_s2;
+    c.require(
+        accel.is_finite() && accel > 0.0,
+        "motion.max_accel_rad_s2",
+        accel,
+        || "must be a finite number above 0",
+    )?;
     let fall_ms = gripper.release_delay_ms;
     let dwell_ms = m.release_dwell_ms;
     c.require(dwell_ms >= fall_ms, "motion.release_dwell_ms", dwell_ms, || {

@@ -38,6 +38,7 @@ fn pick(scaling: TimeScaling, pump_dwell_s: f64) -> Plan {
         min_segment_s: 0.05,
         pump_dwell_s,
         release_dwell_s: pump_dwell_s,
+        max_accel_rad_s2: f64::INFINITY,
     };
     let limits = SpeedLimits::new([2.0, 1.5, 1.5, 3.0, 3.0, 3.0]).expect("positive limits");
     Plan::through(&home, &[above, grip, lifted, home], &limits, &options).expect("valid plan")
@@ -640,4 +641,40 @@ fn error_messages_name_what_and_where() {
             assert!(message.contains(needle), "{message:?} lacks {needle:?}");
         }
     }
+}
+
+#[test]
+fn the_acceleration_bound_stretches_short_moves_and_is_kept() {
+    let start = wp([0.0; 6], false);
+    let near = wp([0.1, 0.0, 0.0, 0.0, 0.0, 0.0], false);
+    let limits = SpeedLimits::new([2.5; 6]).expect("positive limits");
+    let free = PlanOptions {
+        min_segment_s: 0.01,
+        ..PlanOptions::default()
+    };
+    let bounded = PlanOptions {
+        max_accel_rad_s2: 10.0,
+        ..free
+    };
+    let fast = Plan::through(&start, &[near], &limits, &free).expect("plan");
+    let slow = Plan::through(&start, &[near], &limits, &bounded).expect("plan");
+    // Speed alone: 1.5 * 0.1 / 2.5 = 0.06 s; the bound: sqrt(6 * 0.1 / 10) = 0.245 s.
+    assert!((fast.duration_s() - 0.06).abs() < 1e-9, "{}", fast.duration_s());
+    assert!((slow.duration_s() - 0.6f64.sqrt() / 10f64.sqrt()).abs() < 1e-9);
+    // Sampled acceleration stays within the bound (finite differences of the speed).
+    let dt = 1e-4;
+    let mut t = 0.0;
+    while t + dt < slow.duration_s() {
+        let a = (slow.sample(t + dt).qd_rad_s[0] - slow.sample(t).qd_rad_s[0]) / dt;
+        assert!(a.abs() <= 10.0 + 1e-3, "{a} at {t}");
+        t += dt;
+    }
+    let bad = PlanOptions {
+        max_accel_rad_s2: 0.0,
+        ..free
+    };
+    assert!(matches!(
+        Plan::through(&start, &[near], &limits, &bad),
+        Err(PlanError::BadMaxAccel { .. })
+    ));
 }

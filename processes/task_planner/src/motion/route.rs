@@ -82,6 +82,21 @@ impl MotionPlanner<'_> {
             }
             z += 30.0;
         }
+        // Empty-handed: up to the observing pose, turn the base there, and unfold onto `b`.
+        if !holding && !self.cfg.tuning.observe_cup_down {
+            let up_a = self.hold_q(a)?;
+            let mut up_b = self.hold_q(b)?;
+            up_b[5] = up_a[5];
+            let near = |x: &Joints, y: &Joints| x.iter().zip(y).all(|(p, q)| (p - q).abs() < 1e-6);
+            let rise = near(a, &up_a) || self.path_clear(a, &up_a, false);
+            if rise && self.path_clear(&up_b, b, false) {
+                if !near(a, &up_a) {
+                    route.push(wp(up_a, false));
+                }
+                route.push(wp(up_b, false));
+                return Ok(());
+            }
+        }
         Err(MotionError::Blocked { what, detail })
     }
 

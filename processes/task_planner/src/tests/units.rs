@@ -208,7 +208,7 @@ fn assess_takes_a_misplaced_block_off_and_unstacks_buried_ones() {
         seen(BlockColor::Orange, x + 2.0, y, 3.0 * s),
         seen(BlockColor::Yellow, 0.0, -150.0, s),
     ]);
-    let a = assess(&crate::Task::Stack.slots(&cfg), true, &sc, &cfg, &[]);
+    let a = assess(&crate::Task::Stack.slots(&cfg), true, &sc, &cfg, 0, &[]);
     assert_eq!(a.satisfied, 3);
     // Next slot is yellow (layer 4): the nearest free yellow, set on the measured height.
     match a.decision {
@@ -228,7 +228,7 @@ fn assess_takes_a_misplaced_block_off_and_unstacks_buried_ones() {
         seen(BlockColor::Orange, x, y, 2.0 * s),
         seen(BlockColor::Red, 100.0, 100.0, s),
     ]);
-    let a = assess(&crate::Task::Stack.slots(&cfg), true, &sc, &cfg, &[]);
+    let a = assess(&crate::Task::Stack.slots(&cfg), true, &sc, &cfg, 0, &[]);
     assert_eq!(a.satisfied, 1);
     match a.decision {
         Decision::Move(m) => {
@@ -245,7 +245,7 @@ fn assess_takes_a_misplaced_block_off_and_unstacks_buried_ones() {
         seen(BlockColor::Black, 0.0, -150.0, s),
         seen(BlockColor::Pink, 0.0, -150.0, 2.0 * s),
     ]);
-    let a = assess(&crate::Task::Stack.slots(&cfg), true, &sc, &cfg, &[]);
+    let a = assess(&crate::Task::Stack.slots(&cfg), true, &sc, &cfg, 0, &[]);
     match a.decision {
         Decision::Move(m) => {
             assert_eq!(m.block.color, BlockColor::Pink);
@@ -347,4 +347,49 @@ fn the_last_block_reaches_a_seven_high_tower() {
         .place(&planned.end_q, &dest)
         .expect("a route");
     assert!(placed.plan.duration_s() > 0.0);
+}
+
+#[test]
+fn assess_counts_the_layers_hidden_under_the_top_of_the_stack() {
+    let cfg = cfg();
+    let s = cfg.block_size_mm;
+    let [x, y] = cfg.stack_xy_mm;
+    let slots = crate::Task::Stack.slots(&cfg);
+    // The camera sees orange on top, three layers up; black and red are under it.
+    let only_top = scene(vec![
+        seen(BlockColor::Orange, x, y, 3.0 * s),
+        seen(BlockColor::Yellow, 0.0, -150.0, s),
+    ]);
+    // Verified before (or nowhere else in view after a restart): three in place.
+    assert_eq!(assess(&slots, true, &only_top, &cfg, 2, &[]).satisfied, 3);
+    assert_eq!(assess(&slots, true, &only_top, &cfg, 0, &[]).satisfied, 3);
+    // A red elsewhere on the board: after a restart the layer under orange is unknown, so the
+    // top comes off (black, nowhere else in view, still counts).
+    let red_elsewhere = scene(vec![
+        seen(BlockColor::Orange, x, y, 3.0 * s),
+        seen(BlockColor::Red, 100.0, 100.0, s),
+    ]);
+    let a = assess(&slots, true, &red_elsewhere, &cfg, 0, &[]);
+    assert_eq!(a.satisfied, 1);
+    match a.decision {
+        Decision::Move(m) => {
+            assert_eq!(m.block.color, BlockColor::Orange);
+            assert_eq!(m.purpose, Purpose::Clear);
+        }
+        other => panic!("{other:?}"),
+    }
+    // ... but what the planner verified itself still counts.
+    assert_eq!(
+        assess(&slots, true, &red_elsewhere, &cfg, 2, &[]).satisfied,
+        3
+    );
+    // Nothing on view of the needed colour, a two-high column elsewhere: its top comes off.
+    let buried = scene(vec![seen(BlockColor::Pink, 0.0, -150.0, 2.0 * s)]);
+    match assess(&slots, true, &buried, &cfg, 0, &[]).decision {
+        Decision::Move(m) => {
+            assert_eq!(m.block.color, BlockColor::Pink);
+            assert_eq!(m.purpose, Purpose::Clear);
+        }
+        other => panic!("{other:?}"),
+    }
 }

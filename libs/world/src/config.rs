@@ -11,8 +11,10 @@ use crate::error::WorldError;
 /// The load model (see the crate docs, "Grip"): the seal holds while
 /// `N + 4 |M| / r <= coverage * F_max` and the shear stays within `cup_friction * (coverage * F_max - N)`,
 /// with `F_max = vacuum_kpa * pi * r^2`. With the defaults a centred top grip of a 25 g block
-/// uses ~15 % of the grip, a top grip more than ~10 mm off centre drops, and a side grip holds
-/// only with the support under the block.
+/// uses ~13 % of the grip, a top grip more than ~13 mm off centre drops, and a side grip holds
+/// only with the support under the block (at rest it uses ~20 % of the grip then; the seed's
+/// gripper carried side grips reliably, so a supported side grip must have room for the
+/// accelerations of a carry).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct GripperModel {
     /// Radius of the cup's lip, mm.
@@ -47,7 +49,7 @@ impl Default for GripperModel {
     fn default() -> Self {
         Self {
             cup_radius_mm: 8.0,
-            vacuum_kpa: 8.0,
+            vacuum_kpa: 9.5,
             cup_friction: 0.8,
             lip_mm: 2.0,
             attach_distance_mm: 3.0,

@@ -192,7 +192,8 @@ impl Args {
             },
         );
         if !self.no_planner {
-            let mut a = base(&["--task", self.task.as_str()]);
+            let summary = path_arg(&self.run_dir.join("summary.json"));
+            let mut a = base(&["--task", self.task.as_str(), "--summary", &summary]);
             if !self.colors.is_empty() {
                 a.extend(["--colors".to_owned(), self.colors.join(",")]);
             }
@@ -272,7 +273,7 @@ mod tests {
         assert_eq!(args(3), "--config c.toml --namespace ns1 --auto-calibrate");
         assert_eq!(
             args(4),
-            "--config c.toml --namespace ns1 --task pick-stack --colors red,green,blue"
+            "--config c.toml --namespace ns1 --task pick-stack --summary R/summary.json --colors red,green,blue"
         );
         assert_eq!(l[4].spec.role, Role::Task);
         assert!(l[..4].iter().all(|l| l.spec.role == Role::Service));

@@ -274,9 +274,12 @@ fn launches_in_order_echoes_the_planner_stops_in_reverse_and_exits_with_its_resu
     assert!(args("camera_ingest").contains("--source virtual"));
     assert!(args("block_detector").contains("--auto-calibrate"));
     assert!(
+        args("task_planner").trim().ends_with(&format!(
+            "--task pick-stack --summary {}/summary.json --colors red,green,blue",
+            run.display()
+        )),
+        "{}",
         args("task_planner")
-            .trim()
-            .ends_with("--task pick-stack --colors red,green,blue")
     );
     // Logs and the report.
     for n in NAMES {

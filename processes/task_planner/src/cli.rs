@@ -38,6 +38,10 @@ pub struct Args {
     #[arg(long, value_delimiter = ',')]
     pub colors: Vec<String>,
     /// Settle time after a motion before a camera frame counts, ms.
+    /// Write the task's account here at the end (JSON: task, success, order, duration_s,
+    /// blocks_placed, max_misalignment_mm, dropped, ...), also when stopped by a signal.
+    #[arg(long)]
+    pub summary: Option<PathBuf>,
     #[arg(long, default_value_t = 100)]
     pub settle_ms: u64,
     /// A placed block further than this from its slot is placed again, mm.

@@ -79,7 +79,7 @@ impl Default for Tuning {
             camera_timeout_ns: 3_000_000_000,
             max_missing_observations: 10,
             clearance_mm: 12.0,
-            release_gap_mm: 1.5,
+            release_gap_mm: 4.0,
             side_preplace_mm: 20.0,
             line: LineSpec {
                 centre_mm: [110.0, 0.0],

@@ -23,7 +23,7 @@ pub mod task;
 mod cli;
 mod shell;
 
-pub use crate::core::{Inputs, Outputs, PlanOut, Planner};
+pub use crate::core::{Inputs, Outputs, PlanOut, Planner, TaskSummary};
 pub use cli::{Args, TaskArg};
 pub use config::{LineSpec, PlannerConfig, Rect, Tuning};
 pub use error::{MotionError, SetupError};

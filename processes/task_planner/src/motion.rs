@@ -18,7 +18,7 @@
 //!   kept `clearance_mm` above every block top they pass over; a transit that would touch one
 //!   goes through raised poses instead.
 
-use std::f64::consts::{FRAC_PI_2, FRAC_PI_3, FRAC_PI_4, FRAC_PI_6};
+use std::f64::consts::{FRAC_PI_2, FRAC_PI_4};
 
 use kinematics::IkError;
 use kinematics::ik::{self, Shoulder};
@@ -28,6 +28,7 @@ use trajectory::{Plan, Waypoint};
 use crate::config::PlannerConfig;
 
 mod route;
+mod side;
 mod timing;
 use crate::error::MotionError;
 use crate::scene::{Scene, Seen, dist};
@@ -53,6 +54,9 @@ const MID_RADIUS_MM: f64 = 110.0;
 const MAX_RAISE_MM: f64 = 300.0;
 /// While carrying, the cup axis' upward component stays at most this (it never points up).
 const MAX_CUP_AXIS_Z: f64 = 0.1;
+/// The arm is at a pose if the slowest joint needs at most this to get there, s (the servos stop
+/// a few milliradians off a plan's end).
+const ARRIVED_S: f64 = 0.05;
 /// Share of the speed limits (and of the acceleration bound) a side grip is carried at.
 const SIDE_GRIP_SPEED: f64 = 0.5;
 /// Cosine of the tilt up to which a top grip needs no support (18 degrees).
@@ -276,10 +280,17 @@ impl<'a> MotionPlanner<'a> {
         // soonest the held block can be carried to.
         let options = self.place_options(q0, dest)?;
         let mut route = Vec::new();
+        // The servos stop a little off the plan's end: the nearest pre-place pose within a
+        // short move counts as the one the pick arrived at.
         let mut chosen = options
             .iter()
-            .find(|p| self.move_cost_s(q0, &p.pre) <= 1e-3)
-            .cloned();
+            .map(|p| (self.move_cost_s(q0, &p.pre), p))
+            .filter(|(cost_s, _)| *cost_s <= ARRIVED_S)
+            .min_by(|a, b| a.0.total_cmp(&b.0))
+            .map(|(_, p)| p.clone());
+        if let Some(p) = &chosen {
+            route.push(wp(p.pre, true));
+        }
         if chosen.is_none() {
             let mut error = None;
             for poses in &options {
@@ -334,6 +345,38 @@ impl<'a> MotionPlanner<'a> {
             back.clear();
             back.push(wp(*entry, false));
             result = placed.transit(entry, &hold, false, "back to the holding pose", &mut back);
+        }
+        // Or pulled in toward the base first, at the same height (beside a tall tower).
+        for pull_mm in [40.0, 80.0] {
+            if result.is_ok() {
+                break;
+            }
+            back.clear();
+            let mut pose = self.cfg.arm.fk(&last);
+            let t = pose.translation_mm;
+            let r = t.x.hypot(t.y);
+            if r <= pull_mm + 20.0 {
+                continue;
+            }
+            pose.translation_mm.x -= t.x / r * pull_mm;
+            pose.translation_mm.y -= t.y / r * pull_mm;
+            let Ok(q_in) = self.solve_one(&pose, &last, "pulled-in pose") else {
+                continue;
+            };
+            if !placed.path_clear(&last, &q_in, false) {
+                continue;
+            }
+            let Ok(hold_in) = self.hold_q(&q_in) else {
+                continue;
+            };
+            back.push(wp(q_in, false));
+            result = placed.transit(
+                &q_in,
+                &hold_in,
+                false,
+                "back to the holding pose",
+                &mut back,
+            );
         }
         result?;
         route.extend(back);
@@ -525,87 +568,6 @@ impl<'a> MotionPlanner<'a> {
             });
         }
         Ok(q)
-    }
-
-    /// The ways of a side placement: the cup horizontal on the block's face toward the arm,
-    /// its support below (roll 0). The approach radial first, then turned by a quarter turn
-    /// (along the board's other axis, so the block still lands square), then by 30 or 60
-    /// degrees: every one the arm reaches, with its entries, pre-place, place and retreat.
-    fn side_options(&self, q0: &Joints, dest: &Dest) -> Result<Vec<PlacePoses>, MotionError> {
-        let s = self.cfg.block_size_mm;
-        let centre_z = dest.support_z_mm + 0.5 * s + self.cfg.tuning.release_gap_mm;
-        let pre_up = self.cfg.tuning.side_preplace_mm;
-        let radial = dest.xy_mm[1].atan2(dest.xy_mm[0]);
-        let turns = [
-            0.0, FRAC_PI_2, -FRAC_PI_2, FRAC_PI_6, -FRAC_PI_6, FRAC_PI_3, -FRAC_PI_3,
-        ];
-        let mut last_error = None;
-        let mut options = Vec::new();
-        for turn in turns {
-            let approach = radial + turn;
-            let (sin, cos) = approach.sin_cos();
-            let at = |back_mm: f64, up_mm: f64| {
-                let r = 0.5 * s + back_mm;
-                let p = [
-                    dest.xy_mm[0] - r * cos,
-                    dest.xy_mm[1] - r * sin,
-                    centre_z + up_mm,
-                ];
-                grasp::side(p, approach, 0.0)
-            };
-            let poses = (|| -> Result<PlacePoses, MotionError> {
-                let q_pre = self.solve_one(&at(0.0, pre_up), q0, "side pre-place pose")?;
-                let q_place = self.solve_near(&at(0.0, 0.0), &q_pre, "side placing pose")?;
-                // Back off the face, then up until the hand clears the block just placed (as
-                // high as the arm reaches, backing off further when it cannot rise).
-                let rise = 0.5 * s + self.cfg.tuning.clearance_mm + LINK_RADIUS_MM;
-                let mut error = None;
-                for (back, up) in [(15.0, rise), (30.0, 0.5 * rise), (30.0, 0.0)] {
-                    let retreat = self
-                        .solve_near(&at(back, 0.0), &q_place, "backing off")
-                        .and_then(|qb| {
-                            self.solve_near(&at(back, up), &qb, "rising after backing off")
-                                .map(|qu| vec![qb, qu])
-                        });
-                    let Ok(retreat) = retreat.map_err(|e| error = Some(e)) else {
-                        continue;
-                    };
-                    // The held block comes in beside the stack at the pre-place height and
-                    // slides over it, never over the stack lower down.
-                    let side = 2.0 * FOOTPRINT * s + self.cfg.tuning.clearance_mm;
-                    let entries = [side, -side]
-                        .into_iter()
-                        .filter_map(|off| {
-                            let mut pose = at(0.0, pre_up);
-                            pose.translation_mm.x -= off * sin;
-                            pose.translation_mm.y += off * cos;
-                            self.solve_same_branch(&pose, &q_pre, "entry pose").ok()
-                        })
-                        .collect();
-                    return Ok(PlacePoses {
-                        entries,
-                        pre: q_pre,
-                        place: q_place,
-                        retreat,
-                    });
-                }
-                Err(error.unwrap_or(MotionError::Blocked {
-                    what: "side placement",
-                    detail: "no retreat".to_owned(),
-                }))
-            })();
-            match poses {
-                Ok(p) => options.push(p),
-                Err(e) => last_error = Some(e),
-            }
-        }
-        if !options.is_empty() {
-            return Ok(options);
-        }
-        Err(last_error.unwrap_or(MotionError::Blocked {
-            what: "side placement",
-            detail: "no approach".to_owned(),
-        }))
     }
 
     /// A top-down approach: the poses above (`high`) and at (`low`) on one IK branch and

@@ -179,6 +179,7 @@ pub fn run(args: &Args) -> Result<(), RunError> {
             }
         }
         if planner.finished() {
+            write_summary(args, &planner, now_ns);
             let message = out.status.message().unwrap_or("").to_owned();
             return match planner.task_step() {
                 TaskStep::Done => Ok(()),
@@ -187,5 +188,29 @@ pub fn run(args: &Args) -> Result<(), RunError> {
         }
     }
     tracing::info!("stopped by signal");
+    write_summary(args, &planner, monotonic_ns());
     Ok(())
+}
+
+/// Writes the planner's account to `--summary` (through a temporary file, so a reader never sees
+/// half of it); a failure to write is logged, the task's result stands.
+fn write_summary(args: &Args, planner: &Planner, now_ns: u64) {
+    let Some(path) = &args.summary else {
+        return;
+    };
+    let summary = planner.summary(now_ns);
+    let tmp = path.with_extension("json.tmp");
+    let written =
+        std::fs::write(&tmp, summary.to_json()).and_then(|()| std::fs::rename(&tmp, path));
+    match written {
+        Ok(()) => tracing::info!(
+            "summary: {} {}, {} placed, {:.1} s, written to {}",
+            summary.task,
+            if summary.success { "done" } else { "not done" },
+            summary.blocks_placed,
+            summary.duration_s,
+            path.display()
+        ),
+        Err(e) => tracing::error!("summary not written to {}: {e}", path.display()),
+    }
 }

@@ -175,7 +175,7 @@ pub fn assess(
     let tol = cfg.tuning.place_tolerance_mm;
     let holds = |b: &Seen, slot: &Slot| {
         b.color == slot.color
-            && b.distance_xy(slot.xy_mm) <= tol
+            && b.distance_xy(slot.xy_mm) <= slot_tolerance_mm(cfg, slot.layer)
             && (b.top_mm[2] - f64::from(slot.layer) * s).abs() < s / 3.0
     };
     // Which block (index) fills each slot; a stack counts only from the bottom up, and the
@@ -321,6 +321,52 @@ pub fn assess(
             satisfied,
             decision: Decision::Missing(slot.color),
         },
+    }
+}
+
+/// The colour of the top of the stack, as the task knows it: a block there reported as a colour
+/// that is also seen elsewhere (there is one block of each), while the colour that belongs at
+/// its layer is nowhere in view, is that colour (high up, close to the camera and in brighter
+/// light, violet reads as pink).
+pub fn reconcile_stack_top(slots: &[Slot], mut scene: Scene, cfg: &PlannerConfig) -> Scene {
+    let s = cfg.block_size_mm;
+    let Some(first) = slots.first() else {
+        return scene;
+    };
+    let near = |b: &Seen| b.distance_xy(first.xy_mm) < 1.15 * s + cfg.tuning.place_tolerance_mm;
+    let Some(top) = (0..scene.blocks.len())
+        .filter(|&i| near(&scene.blocks[i]))
+        .max_by(|&a, &b| scene.blocks[a].top_mm[2].total_cmp(&scene.blocks[b].top_mm[2]))
+    else {
+        return scene;
+    };
+    // Heights are 0 ..= a few hundred mm: the cast cannot truncate.
+    let layer = (scene.blocks[top].top_mm[2] / s).round().max(0.0) as usize;
+    let Some(slot) = layer.checked_sub(1).and_then(|k| slots.get(k)) else {
+        return scene;
+    };
+    let seen = scene.blocks[top].color;
+    let twice = scene
+        .blocks
+        .iter()
+        .enumerate()
+        .any(|(i, b)| i != top && b.color == seen);
+    let wanted_unseen = scene.blocks.iter().all(|b| b.color != slot.color);
+    if seen != slot.color && twice && wanted_unseen {
+        scene.blocks[top].color = slot.color;
+    }
+    scene
+}
+
+/// How far a block may stand from its slot at `layer`, mm: the tuning's tolerance, and for side
+/// placements (above `top_place_layers`) up to 0.45 of a block: out of reach from the top, a
+/// block there cannot be taken off and set again, it stands as long as its centre is over the
+/// block below, and only lighter layers go on it.
+pub fn slot_tolerance_mm(cfg: &PlannerConfig, layer: u32) -> f64 {
+    if layer > cfg.top_place_layers {
+        cfg.tuning.place_tolerance_mm.max(0.45 * cfg.block_size_mm)
+    } else {
+        cfg.tuning.place_tolerance_mm
     }
 }
 

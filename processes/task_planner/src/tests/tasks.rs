@@ -231,3 +231,38 @@ fn print_one_run() {
         println!("{:?} {:.1?}", b.color, b.centre_mm);
     }
 }
+
+#[test]
+fn the_summary_gives_the_tower_bottom_to_top() {
+    let cfg = cfg();
+    let mut cell = FakeCell::new(&cfg, random_scene(2, false, &cfg), hold_q(&cfg), 2);
+    let mut planner = Planner::new(cfg.clone(), Task::Stack, 1);
+    let (run, end_ns) = drive(&mut planner, &mut cell, 0, 200.0, |_, _, _| false);
+    assert_eq!(run.step, TaskStep::Done, "{:?}", run.failed_reason());
+    let s = planner.summary(end_ns + 5_000_000_000);
+    assert!(s.success);
+    assert_eq!(s.task, "stack");
+    let names: Vec<String> = cfg.colors.iter().map(|c| c.name().to_owned()).collect();
+    assert_eq!(s.order, names);
+    assert_eq!(s.blocks_placed, 8);
+    assert!(
+        (s.duration_s - run.elapsed_s).abs() < 0.05,
+        "{} vs {}",
+        s.duration_s,
+        run.elapsed_s
+    );
+    assert!(s.max_misalignment_mm > 0.0 && s.max_misalignment_mm <= 8.0);
+    assert_eq!(s.dropped, 0);
+    let json: serde_json::Value = serde_json::from_str(&s.to_json()).expect("json");
+    for key in [
+        "task",
+        "success",
+        "order",
+        "duration_s",
+        "blocks_placed",
+        "max_misalignment_mm",
+        "dropped",
+    ] {
+        assert!(json.get(key).is_some(), "{key}");
+    }
+}

@@ -83,7 +83,7 @@ fn pick_follows_eq_13_with_a_vertical_lift() {
     let want = [
         cfg.stack_xy_mm[0],
         cfg.stack_xy_mm[1],
-        cfg.block_size_mm + 1.5 + cfg.lift_mm,
+        cfg.block_size_mm + cfg.tuning.release_gap_mm + cfg.lift_mm,
     ];
     assert!((0..3).all(|i| (end[i] - want[i]).abs() < 1e-6), "{end:?}");
     assert!(
@@ -392,4 +392,27 @@ fn assess_counts_the_layers_hidden_under_the_top_of_the_stack() {
         }
         other => panic!("{other:?}"),
     }
+}
+
+#[test]
+fn a_stack_top_read_as_a_colour_seen_twice_is_the_one_that_belongs() {
+    let cfg = cfg();
+    let s = cfg.block_size_mm;
+    let [x, y] = cfg.stack_xy_mm;
+    let slots = crate::Task::Stack.slots(&cfg);
+    // Violet (layer 7) read as pink, the real pink still on the board.
+    let confused = scene(vec![
+        seen(BlockColor::Pink, x, y, 7.0 * s),
+        seen(BlockColor::Pink, 0.0, -150.0, s),
+    ]);
+    let fixed = crate::task::reconcile_stack_top(&slots, confused, &cfg);
+    assert_eq!(fixed.blocks[0].color, BlockColor::Violet);
+    assert_eq!(fixed.blocks[1].color, BlockColor::Pink);
+    // A wrong top whose colour is seen once stays what it is (it goes aside).
+    let wrong = scene(vec![
+        seen(BlockColor::Pink, x, y, 7.0 * s),
+        seen(BlockColor::Violet, 0.0, -150.0, s),
+    ]);
+    let kept = crate::task::reconcile_stack_top(&slots, wrong.clone(), &cfg);
+    assert_eq!(kept, wrong);
 }

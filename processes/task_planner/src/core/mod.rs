@@ -16,9 +16,13 @@ use crate::config::PlannerConfig;
 use crate::events::LogEvent;
 use crate::motion::{MotionPlanner, Planned};
 use crate::scene::{Scene, Seen};
-use crate::task::{
-    Decision, Dest, Move, Purpose, Slot, Task, assess, placement_offset, still_there,
-};
+mod hidden;
+mod summary;
+mod verify;
+
+pub use summary::TaskSummary;
+
+use crate::task::{Decision, Move, Purpose, Slot, Task, assess, placement_offset};
 
 /// Blocks this close to the cup (horizontally) may be hidden by the hand, mm.
 const HIDDEN_RADIUS_MM: f64 = 60.0;
@@ -74,6 +78,8 @@ enum MotionKind {
 #[derive(Debug, Clone, Copy, PartialEq)]
 enum Check {
     Decide,
+    /// The planner started with the pump on (restarted mid-carry): set the block down first.
+    SetDown,
     Pick(Move),
     Place(Move),
 }
@@ -130,6 +136,11 @@ pub struct Planner {
     observe_alt: bool,
     /// The placement check saw nothing once and looks again before it judges.
     place_rechecked: bool,
+    /// The offset measured when each slot was filled, mm.
+    slot_offsets: Vec<Option<f64>>,
+    /// Blocks picked but not found where they were set down.
+    dropped: u32,
+    finished_ns: Option<u64>,
     /// The previous picture, and blocks it showed that the arm hides now.
     last_scene: Option<Scene>,
     hidden: Vec<Seen>,
@@ -143,6 +154,7 @@ impl Planner {
     /// run, e.g. the start time, so a restarted planner never reuses an id; 0 is taken as 1).
     pub fn new(cfg: PlannerConfig, task: Task, first_plan_id: u64) -> Self {
         let slots = task.slots(&cfg);
+        let slot_count = slots.len();
         Self {
             cfg,
             task,
@@ -164,6 +176,9 @@ impl Planner {
             camera_warned: false,
             observe_alt: false,
             place_rechecked: false,
+            slot_offsets: vec![None; slot_count],
+            dropped: 0,
+            finished_ns: None,
             last_scene: None,
             hidden: Vec::new(),
             message: String::from("starting"),
@@ -230,6 +245,9 @@ impl Planner {
             ),
             Phase::Observing(check) => self.observing(now_ns, inputs, check, &mut events),
         };
+        if self.finished() && self.finished_ns.is_none() {
+            self.finished_ns = Some(now_ns);
+        }
         let (status, status_changed) = self.status(now_ns);
         Outputs {
             plan,
@@ -261,6 +279,13 @@ impl Planner {
             }
         }
         let q = state.position_rad;
+        if state.pump_on() == Ok(true) {
+            // A block on the cup (a planner restarted mid-carry): moving to the observing pose
+            // would drop it from high up; look, then set it down where the arm is.
+            self.motion_end_ns = now_ns;
+            self.observe(Check::SetDown, "holding a block: setting it down first");
+            return None;
+        }
         let empty = Scene {
             frame_stamp_ns: 0,
             blocks: Vec::new(),
@@ -412,9 +437,15 @@ impl Planner {
             return None;
         };
         let q = state.position_rad;
+        let scene = if self.task.stacked() {
+            crate::task::reconcile_stack_top(&self.slots, scene, &self.cfg)
+        } else {
+            scene
+        };
         self.remember_hidden(&q, &scene);
         match check {
             Check::Decide => self.decide(now_ns, &q, &scene, events),
+            Check::SetDown => self.set_down(now_ns, &q, &scene, events),
             Check::Pick(m) => self.verify_pick(now_ns, &q, &scene, m, events),
             Check::Place(m) => {
                 let seen = placement_offset(&scene, m.block.color, &m.dest, self.cfg.block_size_mm);
@@ -431,88 +462,6 @@ impl Planner {
                     return None;
                 }
                 self.decide(now_ns, &q, &scene, events)
-            }
-        }
-    }
-
-    fn verify_pick(
-        &mut self,
-        now_ns: u64,
-        q: &[f64; 6],
-        scene: &Scene,
-        m: Move,
-        events: &mut Vec<LogEvent>,
-    ) -> Option<PlanOut> {
-        let t = &self.cfg.tuning;
-        if still_there(scene, &m.block, t.same_place_mm, self.cfg.block_size_mm) {
-            self.attempts += 1;
-            events.push(LogEvent::GraspFailed {
-                color: m.block.color,
-                attempt: self.attempts,
-            });
-            if self.attempts >= t.max_attempts {
-                let [x, y, _] = m.block.top_mm;
-                self.fail(
-                    format!(
-                        "could not grasp {} at ({x:.0}, {y:.0}) mm in {} attempts",
-                        m.block.color, self.attempts
-                    ),
-                    events,
-                );
-                return None;
-            }
-            self.step = TaskStep::Recovering;
-            return self.decide(now_ns, q, scene, events);
-        }
-        events.push(LogEvent::PickVerified {
-            color: m.block.color,
-        });
-        match MotionPlanner::with_hidden(&self.cfg, scene, &self.hidden).place(q, &m.dest) {
-            Ok(planned) => {
-                self.step = TaskStep::Placing;
-                self.message = format!("placing {} at layer {}", m.block.color, m.dest.layer);
-                Some(self.send(now_ns, planned, MotionKind::Place(m), events))
-            }
-            Err(e) => {
-                self.fail(format!("cannot place {}: {e}", m.block.color), events);
-                None
-            }
-        }
-    }
-
-    fn verify_place(&mut self, scene: &Scene, m: &Move, events: &mut Vec<LogEvent>) {
-        let s = self.cfg.block_size_mm;
-        let tolerance = match m.purpose {
-            Purpose::Clear => 3.0 * self.cfg.tuning.place_tolerance_mm,
-            _ => self.cfg.tuning.place_tolerance_mm,
-        };
-        match placement_offset(scene, m.block.color, &m.dest, s) {
-            Some(offset) if offset <= tolerance => {
-                self.attempts = 0;
-                self.attempt_key = None;
-                events.push(LogEvent::Placed {
-                    color: m.block.color,
-                    layer: m.dest.layer,
-                    offset_mm: offset,
-                    purpose: m.purpose,
-                });
-            }
-            offset => {
-                self.attempts += 1;
-                events.push(LogEvent::PlaceFailed {
-                    color: m.block.color,
-                    offset_mm: offset,
-                    attempt: self.attempts,
-                });
-                if self.attempts >= self.cfg.tuning.max_attempts {
-                    self.fail(
-                        format!(
-                            "could not place {} at layer {} in {} attempts",
-                            m.block.color, m.dest.layer, self.attempts
-                        ),
-                        events,
-                    );
-                }
             }
         }
     }
@@ -637,71 +586,6 @@ impl Planner {
                 }
             }
         }
-    }
-
-    /// Blocks the previous picture showed under the hand where this one shows nothing (the
-    /// arm hides them, and the detector drops what is under the arm): they stay obstacles.
-    fn remember_hidden(&mut self, q: &[f64; 6], scene: &Scene) {
-        let cup = self.cfg.arm.fk(q).position_mm();
-        let s = self.cfg.block_size_mm;
-        let under_hand = |b: &Seen| b.distance_xy([cup[0], cup[1]]) < HIDDEN_RADIUS_MM;
-        let unseen = |b: &Seen| scene.blocks.iter().all(|o| o.distance_xy(b.xy()) > 0.5 * s);
-        let mut hidden: Vec<Seen> = self
-            .hidden
-            .iter()
-            .chain(self.last_scene.iter().flat_map(|sc| sc.blocks.iter()))
-            .filter(|b| under_hand(b) && unseen(b))
-            .copied()
-            .collect();
-        hidden.dedup_by(|a, b| {
-            a.distance_xy(b.xy()) < 1.0 && (a.top_mm[2] - b.top_mm[2]).abs() < 1.0
-        });
-        self.hidden = hidden;
-        self.last_scene = Some(scene.clone());
-    }
-
-    /// A block the arm cannot carry to its place hanging safely (the two ends need the arm on
-    /// different IK branches) is set down on a free spot first, from where it can: the first
-    /// spot both legs can be planned to.
-    fn relay(
-        &self,
-        motion: &MotionPlanner<'_>,
-        q: &[f64; 6],
-        scene: &Scene,
-        m: &Move,
-    ) -> Option<(Planned, Move)> {
-        let s = self.cfg.block_size_mm;
-        let avoid: Vec<[f64; 2]> = self.slots.iter().map(|sl| sl.xy_mm).collect();
-        let hold = motion.to_hold(q, false).ok()?.end_q;
-        for xy in scene
-            .free_spots(&self.cfg, &avoid)
-            .into_iter()
-            .take(RELAY_SPOTS)
-        {
-            let spot = Dest {
-                xy_mm: xy,
-                layer: 1,
-                support_z_mm: 0.0,
-                yaw_rad: 0.0,
-            };
-            let Ok(first) = motion.pick(q, &m.block, &spot) else {
-                continue;
-            };
-            let there = Seen {
-                top_mm: [xy[0], xy[1], s],
-                yaw_rad: 0.0,
-                ..m.block
-            };
-            if motion.pick(&hold, &there, &m.dest).is_ok() {
-                let relay = Move {
-                    dest: spot,
-                    purpose: Purpose::Clear,
-                    ..*m
-                };
-                return Some((first, relay));
-            }
-        }
-        None
     }
 
     fn start_move(

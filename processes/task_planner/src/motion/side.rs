@@ -1,0 +1,97 @@
+//! Side placements (seed Eq. 14 above `top_place_layers`): the cup horizontal on the block's face
+//! toward the base, its rigid support below, from a pre-place pose a little above.
+
+use std::f64::consts::{FRAC_PI_2, FRAC_PI_3, FRAC_PI_6};
+
+use kinematics::{Joints, grasp};
+
+use super::{FOOTPRINT, LINK_RADIUS_MM, MotionPlanner, PlacePoses};
+use crate::error::MotionError;
+use crate::task::Dest;
+
+impl MotionPlanner<'_> {
+    /// The ways of a side placement: the cup horizontal on the block's face toward the arm,
+    /// its support below (roll 0). The approach radial first, then turned by a quarter turn
+    /// (along the board's other axis, so the block still lands square), then by 30 or 60
+    /// degrees: every one the arm reaches, with its entries, pre-place, place and retreat.
+    pub(super) fn side_options(
+        &self,
+        q0: &Joints,
+        dest: &Dest,
+    ) -> Result<Vec<PlacePoses>, MotionError> {
+        let s = self.cfg.block_size_mm;
+        let centre_z = dest.support_z_mm + 0.5 * s + self.cfg.tuning.release_gap_mm;
+        let pre_up = self.cfg.tuning.side_preplace_mm;
+        let radial = dest.xy_mm[1].atan2(dest.xy_mm[0]);
+        let turns = [
+            0.0, FRAC_PI_2, -FRAC_PI_2, FRAC_PI_6, -FRAC_PI_6, FRAC_PI_3, -FRAC_PI_3,
+        ];
+        let mut last_error = None;
+        let mut options = Vec::new();
+        for turn in turns {
+            let approach = radial + turn;
+            let (sin, cos) = approach.sin_cos();
+            let at = |back_mm: f64, up_mm: f64| {
+                let r = 0.5 * s + back_mm;
+                let p = [
+                    dest.xy_mm[0] - r * cos,
+                    dest.xy_mm[1] - r * sin,
+                    centre_z + up_mm,
+                ];
+                grasp::side(p, approach, 0.0)
+            };
+            let poses = (|| -> Result<PlacePoses, MotionError> {
+                let q_pre = self.solve_one(&at(0.0, pre_up), q0, "side pre-place pose")?;
+                let q_place = self.solve_near(&at(0.0, 0.0), &q_pre, "side placing pose")?;
+                // Back off the face, then up until the hand clears the block just placed (as
+                // high as the arm reaches, backing off further when it cannot rise).
+                let rise = 0.5 * s + self.cfg.tuning.clearance_mm + LINK_RADIUS_MM;
+                let mut error = None;
+                for (back, up) in [(15.0, rise), (30.0, 0.5 * rise), (30.0, 0.0)] {
+                    let retreat = self
+                        .solve_near(&at(back, 0.0), &q_place, "backing off")
+                        .and_then(|qb| {
+                            self.solve_near(&at(back, up), &qb, "rising after backing off")
+                                .map(|qu| vec![qb, qu])
+                        });
+                    let Ok(retreat) = retreat.map_err(|e| error = Some(e)) else {
+                        continue;
+                    };
+                    // The held block comes in beside the stack at the pre-place height and
+                    // slides over it, never over the stack lower down.
+                    let side = 2.0 * FOOTPRINT * s + self.cfg.tuning.clearance_mm;
+                    let entries = [side, -side]
+                        .into_iter()
+                        .filter_map(|off| {
+                            let mut pose = at(0.0, pre_up);
+                            pose.translation_mm.x -= off * sin;
+                            pose.translation_mm.y += off * cos;
+                            self.solve_same_branch(&pose, &q_pre, "entry pose").ok()
+                        })
+                        .collect();
+                    return Ok(PlacePoses {
+                        entries,
+                        pre: q_pre,
+                        place: q_place,
+                        retreat,
+                    });
+                }
+                Err(error.unwrap_or(MotionError::Blocked {
+                    what: "side placement",
+                    detail: "no retreat".to_owned(),
+                }))
+            })();
+            match poses {
+                Ok(p) => options.push(p),
+                Err(e) => last_error = Some(e),
+            }
+        }
+        if !options.is_empty() {
+            return Ok(options);
+        }
+        Err(last_error.unwrap_or(MotionError::Blocked {
+            what: "side placement",
+            detail: "no approach".to_owned(),
+        }))
+    }
+}

@@ -659,7 +659,11 @@ fn the_acceleration_bound_stretches_short_moves_and_is_kept() {
     let fast = Plan::through(&start, &[near], &limits, &free).expect("plan");
     let slow = Plan::through(&start, &[near], &limits, &bounded).expect("plan");
     // Speed alone: 1.5 * 0.1 / 2.5 = 0.06 s; the bound: sqrt(6 * 0.1 / 10) = 0.245 s.
-    assert!((fast.duration_s() - 0.06).abs() < 1e-9, "{}", fast.duration_s());
+    assert!(
+        (fast.duration_s() - 0.06).abs() < 1e-9,
+        "{}",
+        fast.duration_s()
+    );
     assert!((slow.duration_s() - 0.6f64.sqrt() / 10f64.sqrt()).abs() < 1e-9);
     // Sampled acceleration stays within the bound (finite differences of the speed).
     let dt = 1e-4;

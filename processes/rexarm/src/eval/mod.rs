@@ -1,5 +1,6 @@
 //! `rexarm eval ...`: evaluations of the stack on the virtual cell. `eval detect` proves the
-//! vision path on rendered scenes (calibrated as a lab would, never from the renderer's truth).
+//! vision path on rendered scenes (calibrated as a lab would, never from the renderer's truth);
+//! `eval stack` runs the whole stack in lockstep on a virtual clock ([`stack`]).
 //!
 //! The cores ([`detect::evaluate_detection`], [`score`]) are pure: the lockstep mode calls them
 //! directly; this module is their shell (arguments, progress on a terminal, output).
@@ -8,7 +9,11 @@ pub mod detect;
 pub mod lab;
 pub mod parallax;
 pub mod score;
+pub mod stack;
+mod stack_cmd;
 pub mod truth;
+
+pub use stack_cmd::EvalStackArgs;
 
 use std::fmt::Write as _;
 use std::io::{IsTerminal, Write as _};
@@ -31,6 +36,24 @@ pub enum EvalError {
     /// Calibration or detection failed (a bad frame, a fit without data).
     #[error("vision: {0}")]
     Vision(#[from] vision::VisionError),
+    /// The lockstep cell could not be built from the cell configuration (the servo core, the
+    /// virtual bus or the planner refused it).
+    #[error("lockstep cell: {0}")]
+    Cell(String),
+    /// The rigid-body world refused the scene or failed to step.
+    #[error("world: {0}")]
+    World(#[from] world::WorldError),
+    /// A sample did not fit its wire layout (a plan with too many knots).
+    #[error("wire: {0}")]
+    Wire(#[from] shared_types::WireError),
+    /// The result file could not be written.
+    #[error("{path}: {reason}")]
+    Output {
+        /// The file.
+        path: String,
+        /// The OS's reason.
+        reason: String,
+    },
     /// An option is out of range.
     #[error("{what} = {value}: {reason}")]
     BadOption {
@@ -57,6 +80,9 @@ pub enum EvalCommand {
     /// Detection on rendered scenes: precision, recall, colour and layer accuracy, position and
     /// yaw error against the scenes' truth.
     Detect(EvalDetectArgs),
+    /// The whole stack in lockstep on a virtual clock: the virtual cell, the servo loop's core,
+    /// the rendered camera and the detector, the task planner; success rate and task times.
+    Stack(EvalStackArgs),
 }
 
 impl EvalCommand {
@@ -64,6 +90,7 @@ impl EvalCommand {
     pub fn json(&self) -> bool {
         match self {
             Self::Detect(a) => a.json,
+            Self::Stack(a) => a.json,
         }
     }
 }
@@ -89,6 +116,7 @@ pub struct EvalDetectArgs {
 pub fn eval(config: &Path, args: &EvalArgs) -> Result<String, CliError> {
     match &args.what {
         EvalCommand::Detect(a) => eval_detect(config, a),
+        EvalCommand::Stack(a) => stack_cmd::eval_stack(config, a),
     }
 }
 

@@ -1,0 +1,474 @@
+//! `rexarm eval stack`: the whole stack in lockstep on a virtual clock, in one process.
+//!
+//! The same pure cores the process set runs, composed scene by scene: the virtual cell's servo
+//! bus, Arduino and rigid-body world ([`cell`]), `servo_loop`'s core and (replayed) gripper
+//! driver ([`gripper`]), the virtual Kinect rendering the world and `block_detector`'s core
+//! ([`camera`]), and the task planner ([`run`]). The hidden camera is calibrated once per run,
+//! as a lab would, from rendered frames only ([`crate::eval::lab::calibrate_camera`]).
+//!
+//! [`evaluate_stack`] is the pure core of the evaluation: no clock and no I/O (progress goes
+//! to a callback); scenes run on `threads` threads and the report is the same whatever their
+//! number.
+
+pub mod camera;
+pub mod cell;
+pub mod gripper;
+pub mod run;
+pub mod score;
+
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::mpsc;
+
+use rand::Rng;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use render::{CellGeometry, Renderer, Rig};
+use serde::Serialize;
+use shared_types::BlockColor;
+use task_planner::{PlannerConfig, Task, Tuning};
+
+use super::EvalError;
+use super::lab::{Buffers, LabPlan, calibrate_camera};
+pub use camera::DetectionSource;
+pub use run::{RunContext, SceneOutcome, SceneSpec, run_scene};
+
+/// Mixed into the run's seed for the hidden camera's rig and the lab's draws.
+const RIG_SEED: u64 = 0x5249_4753_4545_4421;
+/// Mixed into the run's seed for the choice of pre-stacked scenes.
+const MIX_SEED: u64 = 0x4d49_5853_4545_4421;
+
+/// Which task the planner runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum TaskChoice {
+    /// Every colour in one stack, in order.
+    Stack,
+    /// Every colour in a line, in order.
+    Line,
+    /// Three colours (`--colors`) stacked, bottom first.
+    PickStack,
+}
+
+/// What to evaluate.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StackEvalOptions {
+    /// Scenes to run.
+    pub scenes: usize,
+    /// Seed of the run: the camera, the lab's calibration, the scenes (scene `i` uses
+    /// `seed * 1000 + i`), their light and noise.
+    pub seed: u64,
+    /// The task.
+    pub task: TaskChoice,
+    /// pick-stack: the three colours, bottom first (empty: the first three of `[blocks] colors`).
+    pub colors: Vec<String>,
+    /// Share of scenes whose blocks start partly stacked (up to three high), 0..=1.
+    pub pre_stacked_fraction: f64,
+    /// Simulated seconds after which a scene fails.
+    pub timeout_s: f64,
+    /// Threads to run scenes on (the result does not depend on it).
+    pub threads: usize,
+    /// The lab's calibration of the camera.
+    pub lab: LabPlan,
+    /// Keep each scene's trace (planner log, world events) in its outcome.
+    pub trace: bool,
+    /// When the planner starts after the cell, ms (see [`RunContext::planner_start_ns`]).
+    pub planner_start_ms: u64,
+    /// Where the detections come from (the camera; the truth only to diagnose).
+    pub detections: DetectionSource,
+}
+
+impl StackEvalOptions {
+    /// The defaults for `scenes` scenes of `task` from `seed`: 30 % pre-stacked, 240 s
+    /// timeout, one thread.
+    pub fn new(scenes: usize, seed: u64, task: TaskChoice) -> Self {
+        Self {
+            scenes,
+            seed,
+            task,
+            colors: Vec::new(),
+            pre_stacked_fraction: 0.3,
+            timeout_s: 240.0,
+            threads: 1,
+            lab: LabPlan::default(),
+            trace: false,
+            planner_start_ms: 2_000,
+            detections: DetectionSource::Camera,
+        }
+    }
+
+    fn check(&self) -> Result<(), EvalError> {
+        let bad = |what: &'static str, value: String, reason: &'static str| {
+            Err(EvalError::BadOption {
+                what,
+                value,
+                reason,
+            })
+        };
+        if self.scenes == 0 || self.scenes > 100_000 {
+            return bad("--scenes", self.scenes.to_string(), "must be 1 ..= 100000");
+        }
+        if !(0.0..=1.0).contains(&self.pre_stacked_fraction) {
+            return bad(
+                "--pre-stacked-fraction",
+                self.pre_stacked_fraction.to_string(),
+                "must be a fraction 0 ..= 1",
+            );
+        }
+        if !(self.timeout_s.is_finite() && self.timeout_s >= 1.0 && self.timeout_s <= 86_400.0) {
+            return bad(
+                "--timeout-s",
+                self.timeout_s.to_string(),
+                "must be 1 ..= 86400 s of simulated time",
+            );
+        }
+        if self.planner_start_ms > 60_000 {
+            return bad(
+                "--planner-start-ms",
+                self.planner_start_ms.to_string(),
+                "must be 0 ..= 60000 ms",
+            );
+        }
+        if self.threads == 0 || self.threads > 256 {
+            return bad("--threads", self.threads.to_string(), "must be 1 ..= 256");
+        }
+        if !self.colors.is_empty() && self.task != TaskChoice::PickStack {
+            return bad(
+                "--colors",
+                self.colors.join(","),
+                "only the pick-stack task takes colours",
+            );
+        }
+        Ok(())
+    }
+
+    /// The planner's task, its colours checked against the cell.
+    fn planner_task(&self, cfg: &PlannerConfig) -> Result<Task, EvalError> {
+        match self.task {
+            TaskChoice::Stack => Ok(Task::Stack),
+            TaskChoice::Line => Ok(Task::Line),
+            TaskChoice::PickStack => {
+                let colors: Vec<BlockColor> = if self.colors.is_empty() {
+                    cfg.colors.iter().copied().take(3).collect()
+                } else {
+                    let mut v = Vec::with_capacity(3);
+                    for name in &self.colors {
+                        let c = name.trim().parse::<BlockColor>().map_err(|_| {
+                            EvalError::BadOption {
+                                what: "--colors",
+                                value: name.clone(),
+                                reason: "not a colour (black red orange yellow green blue violet pink)",
+                            }
+                        })?;
+                        if !cfg.colors.contains(&c) {
+                            return Err(EvalError::BadOption {
+                                what: "--colors",
+                                value: name.clone(),
+                                reason: "not one of the cell's [blocks] colors",
+                            });
+                        }
+                        v.push(c);
+                    }
+                    v
+                };
+                let distinct = colors
+                    .iter()
+                    .enumerate()
+                    .all(|(i, c)| !colors[..i].contains(c));
+                match colors.as_slice() {
+                    [a, b, c] if distinct => Ok(Task::PickStack([*a, *b, *c])),
+                    _ => Err(EvalError::BadOption {
+                        what: "--colors",
+                        value: self.colors.join(","),
+                        reason: "pick-stack takes three different colours",
+                    }),
+                }
+            }
+        }
+    }
+
+    /// The scenes of the run: scene `i` has seed `seed * 1000 + i` and starts pre-stacked when
+    /// a draw seeded by the run's seed and `i` falls below the fraction (so scene `i` is the
+    /// same scene whatever `--scenes` is).
+    pub fn scene_specs(&self) -> Vec<SceneSpec> {
+        (0..self.scenes)
+            .map(|i| {
+                let key = (self.seed ^ MIX_SEED)
+                    .wrapping_add((i as u64).wrapping_mul(0x9e37_79b9_7f4a_7c15));
+                let mut rng = ChaCha8Rng::seed_from_u64(key);
+                SceneSpec {
+                    index: i,
+                    seed: self.seed.wrapping_mul(1000).wrapping_add(i as u64),
+                    pre_stacked: rng.r#gen::<f64>() < self.pre_stacked_fraction,
+                }
+            })
+            .collect()
+    }
+}
+
+/// Where the run is (for a progress bar).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Progress {
+    /// Calibrating the hidden camera.
+    Calibrating,
+    /// Scenes finished so far (0 once the camera is calibrated), of the total, and how many
+    /// succeeded.
+    Scenes {
+        /// Finished.
+        done: usize,
+        /// In all.
+        total: usize,
+        /// Succeeded so far.
+        successes: usize,
+    },
+}
+
+/// How the lab calibrated the camera.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct CameraReport {
+    /// Seed of the hidden rig (`render::Rig::sampled` of `[camera]`).
+    pub rig_seed: u64,
+    /// Chessboard views used for the intrinsics.
+    pub chessboard_views_used: u32,
+    /// RMS of the intrinsic fit, px.
+    pub intrinsic_rms_px: f64,
+    /// Reference discs matched.
+    pub fiducials_matched: usize,
+    /// Labelled blocks of the colour model.
+    pub training_blocks: usize,
+}
+
+/// The deterministic result of a run (the same seed gives the same report, whatever the
+/// number of threads).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct StackEvalReport {
+    /// The task.
+    pub task: TaskChoice,
+    /// Its colours, in order (bottom first, or along the line).
+    pub colors: Vec<String>,
+    /// The run's seed.
+    pub seed: u64,
+    /// Scenes run.
+    pub scenes: usize,
+    /// Scenes that succeeded.
+    pub successes: usize,
+    /// Median duration of the successful scenes, s (`null` if none).
+    pub median_duration_s: Option<f64>,
+    /// 90th percentile (nearest rank) of the successful scenes' durations, s.
+    pub p90_duration_s: Option<f64>,
+    /// Blocks dropped, over all scenes.
+    pub dropped_blocks: u32,
+    /// Blocks knocked, over all scenes.
+    pub knocked_blocks: u32,
+    /// Scenes that started pre-stacked.
+    pub pre_stacked_scenes: usize,
+    /// Simulated time, over all scenes, s.
+    pub simulated_s: f64,
+    /// Frames rendered, over all scenes.
+    pub frames_rendered: u64,
+    /// Simulated seconds after which a scene fails.
+    pub timeout_s: f64,
+    /// When the planner started after the cell, ms.
+    pub planner_start_ms: u64,
+    /// Where the detections came from (`camera`; `truth` only when diagnosing).
+    pub detections: DetectionSource,
+    /// Frame to detector latency, ms (one frame period) and detection time, ms.
+    pub latency_ms: [f64; 2],
+    /// The lab's calibration of the hidden camera.
+    pub camera: CameraReport,
+    /// Every scene.
+    pub per_scene: Vec<SceneOutcome>,
+}
+
+/// Runs the evaluation; `progress` is told where it is.
+pub fn evaluate_stack(
+    cell: &rt_config::CellConfig,
+    options: &StackEvalOptions,
+    progress: &mut dyn FnMut(Progress),
+) -> Result<StackEvalReport, EvalError> {
+    options.check()?;
+    let planner = PlannerConfig::from_cell(cell, Tuning::default())
+        .map_err(|e| EvalError::Cell(e.to_string()))?;
+    let task = options.planner_task(&planner)?;
+    let geometry = CellGeometry::from_config(cell)?;
+    progress(Progress::Calibrating);
+    let rig_seed = options.seed ^ RIG_SEED;
+    let rig = Rig::sampled(cell.camera(), rig_seed)?;
+    let lab = {
+        let mut renderer = Renderer::new(rig.clone(), geometry.clone())?;
+        let mut rng = ChaCha8Rng::seed_from_u64(rig_seed.wrapping_add(1));
+        calibrate_camera(
+            &mut renderer,
+            cell,
+            &options.lab,
+            &mut rng,
+            &mut Buffers::new(),
+        )?
+    };
+    let ctx = RunContext {
+        cell,
+        planner: &planner,
+        task,
+        rig: &rig,
+        geometry: &geometry,
+        lab: &lab,
+        timeout_ns: (options.timeout_s * 1e9) as u64,
+        trace: options.trace,
+        planner_start_ns: options.planner_start_ms * 1_000_000,
+        detections: options.detections,
+    };
+    let specs = options.scene_specs();
+    progress(Progress::Scenes {
+        done: 0,
+        total: specs.len(),
+        successes: 0,
+    });
+    let outcomes = run_all(&ctx, &specs, options.threads, progress)?;
+    let mut durations: Vec<f64> = outcomes
+        .iter()
+        .filter(|o| o.success)
+        .map(|o| o.duration_s)
+        .collect();
+    durations.sort_by(f64::total_cmp);
+    let frame_ms = 1e3 / f64::from(cell.camera().rate_hz.max(1));
+    Ok(StackEvalReport {
+        task: options.task,
+        colors: run::target_colors(&ctx)
+            .iter()
+            .map(|c| c.name().to_owned())
+            .collect(),
+        seed: options.seed,
+        scenes: outcomes.len(),
+        successes: durations.len(),
+        median_duration_s: score::quantile(&durations, 0.5),
+        p90_duration_s: score::quantile(&durations, 0.9),
+        dropped_blocks: outcomes.iter().map(|o| o.dropped).sum(),
+        knocked_blocks: outcomes.iter().map(|o| o.knocked).sum(),
+        pre_stacked_scenes: specs.iter().filter(|s| s.pre_stacked).count(),
+        simulated_s: outcomes.iter().map(|o| o.simulated_s).sum(),
+        frames_rendered: outcomes.iter().map(|o| o.frames).sum(),
+        timeout_s: options.timeout_s,
+        planner_start_ms: options.planner_start_ms,
+        detections: options.detections,
+        latency_ms: [frame_ms, camera::DETECT_NS as f64 / 1e6],
+        camera: CameraReport {
+            rig_seed,
+            chessboard_views_used: lab.chessboard_views_used,
+            intrinsic_rms_px: lab.intrinsic_rms_px,
+            fiducials_matched: lab.fiducials_matched,
+            training_blocks: lab.training_blocks,
+        },
+        per_scene: outcomes,
+    })
+}
+
+/// Runs every scene on `threads` threads (each takes the next scene not yet taken); the
+/// outcomes in scene order.
+fn run_all(
+    ctx: &RunContext<'_>,
+    specs: &[SceneSpec],
+    threads: usize,
+    progress: &mut dyn FnMut(Progress),
+) -> Result<Vec<SceneOutcome>, EvalError> {
+    let next = AtomicUsize::new(0);
+    let (tx, rx) = mpsc::channel::<(usize, Result<SceneOutcome, EvalError>)>();
+    let total = specs.len();
+    let mut slots: Vec<Option<SceneOutcome>> = vec![None; total];
+    let mut failure: Option<EvalError> = None;
+    std::thread::scope(|scope| {
+        for _ in 0..threads.min(total) {
+            let tx = tx.clone();
+            let next = &next;
+            scope.spawn(move || {
+                loop {
+                    let i = next.fetch_add(1, Ordering::Relaxed);
+                    let Some(spec) = specs.get(i) else { break };
+                    let outcome = run_scene(ctx, spec);
+                    let failed = outcome.is_err();
+                    if tx.send((i, outcome)).is_err() || failed {
+                        // An error ends the run: take no more scenes.
+                        next.store(usize::MAX / 2, Ordering::Relaxed);
+                        break;
+                    }
+                }
+            });
+        }
+        drop(tx);
+        let (mut done, mut successes) = (0, 0);
+        for (i, outcome) in rx {
+            match outcome {
+                Ok(o) => {
+                    done += 1;
+                    successes += usize::from(o.success);
+                    if let Some(slot) = slots.get_mut(i) {
+                        *slot = Some(o);
+                    }
+                    progress(Progress::Scenes {
+                        done,
+                        total,
+                        successes,
+                    });
+                }
+                Err(e) => {
+                    next.store(usize::MAX / 2, Ordering::Relaxed);
+                    // The first error received is reported.
+                    failure.get_or_insert(e);
+                }
+            }
+        }
+    });
+    if let Some(e) = failure {
+        return Err(e);
+    }
+    slots
+        .into_iter()
+        .enumerate()
+        .map(|(i, o)| o.ok_or(EvalError::Cell(format!("scene {i} was not run"))))
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn scene_i_is_the_same_scene_whatever_the_count_and_the_fraction_holds() {
+        let mut o = StackEvalOptions::new(200, 7, TaskChoice::Stack);
+        let many = o.scene_specs();
+        o.scenes = 5;
+        assert_eq!(o.scene_specs(), many[..5]);
+        assert_eq!(many[3].seed, 7003);
+        let pre = many.iter().filter(|s| s.pre_stacked).count();
+        assert!((40..=80).contains(&pre), "{pre} of 200 at 0.3");
+        o.pre_stacked_fraction = 0.0;
+        assert!(o.scene_specs().iter().all(|s| !s.pre_stacked));
+        o.pre_stacked_fraction = 1.0;
+        assert!(o.scene_specs().iter().all(|s| s.pre_stacked));
+    }
+
+    #[test]
+    fn tasks_and_colours_are_checked() {
+        let cell = rt_config::CellConfig::load(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../../config/cell.toml"
+        ))
+        .unwrap();
+        let cfg = PlannerConfig::from_cell(&cell, Tuning::default()).unwrap();
+        let mut o = StackEvalOptions::new(1, 1, TaskChoice::PickStack);
+        let first: Vec<BlockColor> = cfg.colors.iter().copied().take(3).collect();
+        assert_eq!(
+            o.planner_task(&cfg).unwrap(),
+            Task::PickStack([first[0], first[1], first[2]])
+        );
+        o.colors = vec!["pink".into(), " red".into(), "blue".into()];
+        assert_eq!(
+            o.planner_task(&cfg).unwrap(),
+            Task::PickStack([BlockColor::Pink, BlockColor::Red, BlockColor::Blue])
+        );
+        o.colors.pop();
+        let e = o.planner_task(&cfg).unwrap_err().to_string();
+        assert!(e.contains("three different colours"), "{e}");
+        o.task = TaskChoice::Line;
+        let e = o.check().unwrap_err().to_string();
+        assert!(e.starts_with("--colors = pink, red"), "{e}");
+    }
+}

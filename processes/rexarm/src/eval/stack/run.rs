@@ -1,0 +1,372 @@
+//! One scene in lockstep: the cell ([`LockstepCell`]) ticks at the servo period, the camera
+//! path renders at the camera's cadence only while the planner waits for a picture, and the
+//! planner steps at 100 Hz and sends its plans to the servo core as `TrajectoryV1`.
+
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use render::{CellGeometry, Renderer, Rig, random_lighting};
+use rt_config::CellConfig;
+use serde::Serialize;
+use shared_types::{BlockColor, TaskStep, TrajectoryV1};
+use task_planner::{Inputs, LogEvent, Planner, PlannerConfig, Task};
+use world::{Scene, SceneOptions, WorldConfig, WorldEvent};
+
+use super::camera::{CameraParts, CameraPath, DetectionSource};
+use super::cell::LockstepCell;
+use super::score;
+use crate::eval::EvalError;
+use crate::eval::lab::LabCalibration;
+
+/// Where the virtual clock starts, ns (a monotonic clock is never near zero).
+pub const T0_NS: u64 = 1_000_000_000;
+/// The planner's step period, ns (100 Hz of virtual time).
+pub const PLANNER_PERIOD_NS: u64 = 10_000_000;
+/// The cell runs on this long after the planner finished (the arm holding), so a tower that
+/// topples after the last picture counts against the scene, ns.
+pub const AFTERMATH_NS: u64 = 1_000_000_000;
+/// Mixed into the scene's seed for its light (as `virtual_cell` mixes it into `--seed`).
+const LIGHT_SEED: u64 = 0x4c49_4748_5453_4545;
+/// A block whose centre ends this far from where it started has been moved, mm.
+const MOVED_MM: f64 = 5.0;
+
+/// What every scene of a run shares: the cell, the planner's config and task, the hidden camera
+/// and the lab's calibration of it.
+#[derive(Debug)]
+pub struct RunContext<'a> {
+    /// The cell.
+    pub cell: &'a CellConfig,
+    /// The planner's configuration.
+    pub planner: &'a PlannerConfig,
+    /// The task.
+    pub task: Task,
+    /// The hidden camera.
+    pub rig: &'a Rig,
+    /// The renderer's cell.
+    pub geometry: &'a CellGeometry,
+    /// The lab's calibration of the hidden camera.
+    pub lab: &'a LabCalibration,
+    /// Simulated time after which a scene fails, ns.
+    pub timeout_ns: u64,
+    /// Whether to keep each scene's trace (the planner's log and the world's events).
+    pub trace: bool,
+    /// When the planner starts after the cell, ns: the supervisor starts it only after the
+    /// servo loop, camera_ingest and block_detector said `ready:`, by when the gripper's Arduino
+    /// (booting [`super::cell::ARDUINO_BOOT_MS`] after the servo loop opened its port) is up.
+    pub planner_start_ns: u64,
+    /// Where the planner's detections come from (the camera, or the truth for diagnosis).
+    pub detections: DetectionSource,
+}
+
+/// One scene to run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct SceneSpec {
+    /// Its index in the run.
+    pub index: usize,
+    /// Seed of its world scene, light and sensor noise.
+    pub seed: u64,
+    /// Whether some of its blocks start stacked.
+    pub pre_stacked: bool,
+}
+
+/// What happened in one scene.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SceneOutcome {
+    /// Index in the run.
+    pub index: usize,
+    /// The scene's seed.
+    pub seed: u64,
+    /// Whether some blocks started stacked.
+    pub pre_stacked: bool,
+    /// Planner done, the world agrees, nothing dropped or knocked.
+    pub success: bool,
+    /// The planner's last step (`done`, `failed`, or where it was at the timeout).
+    pub planner_step: String,
+    /// The planner's elapsed simulated time, s.
+    pub duration_s: f64,
+    /// Why it failed (or `done`).
+    pub reason: String,
+    /// The planner's last message.
+    pub planner_message: String,
+    /// Whether the world's truth agrees with the task.
+    pub world_agrees: bool,
+    /// Colours of the stack at the stack location, bottom first (stack tasks).
+    pub stack: Vec<String>,
+    /// Blocks lost from the cup with the vacuum on.
+    pub dropped: u32,
+    /// Blocks at rest knocked.
+    pub knocked: u32,
+    /// Grips the cup made.
+    pub grasped: u32,
+    /// Blocks that ended more than 5 mm from where they started.
+    pub blocks_moved: usize,
+    /// Frames rendered.
+    pub frames: u64,
+    /// Camera frame times in the run (a frame is rendered at one only while the planner waits).
+    pub camera_ticks: u64,
+    /// Detections published.
+    pub detections: u64,
+    /// Plans the planner sent.
+    pub plans_sent: u64,
+    /// Plans the servo core accepted.
+    pub plans_accepted: u64,
+    /// Plans the servo core refused.
+    pub plans_rejected: u64,
+    /// Largest distance between the cup where the plan being followed puts it and where the
+    /// servos' true joints put it, mm (the servos' lag behind the plans).
+    pub max_tracking_mm: f64,
+    /// Simulated time the scene ran (the planner's time plus the aftermath), s.
+    pub simulated_s: f64,
+    /// With tracing: the planner's log lines and the world's events, with the simulated time.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub trace: Vec<String>,
+}
+
+/// The world scene of `spec`: `world::Scene::random` with its seed, pre-stacked or not.
+pub fn world_scene(cell: &CellConfig, spec: &SceneSpec) -> Result<Scene, EvalError> {
+    let wcfg = WorldConfig::from_cell(cell)?;
+    let options = SceneOptions {
+        pre_stacked: spec.pre_stacked,
+        ..SceneOptions::default()
+    };
+    Ok(Scene::random(spec.seed, &options, &wcfg)?)
+}
+
+/// Runs one scene to the planner's end (or the timeout) and scores it.
+pub fn run_scene(ctx: &RunContext<'_>, spec: &SceneSpec) -> Result<SceneOutcome, EvalError> {
+    let scene = world_scene(ctx.cell, spec)?;
+    let mut cell = LockstepCell::new(ctx.cell, &scene, T0_NS)?;
+    let start: Vec<[f64; 3]> = cell.world().world().blocks().map(|b| b.centre_mm).collect();
+    let rate_hz = u64::from(ctx.cell.camera().rate_hz.max(1));
+    let frame_ns = 1_000_000_000 / rate_hz;
+    let renderer = Renderer::new(ctx.rig.clone(), ctx.geometry.clone())?;
+    let mut camera = CameraPath::new(
+        ctx.cell,
+        CameraParts {
+            renderer,
+            calibration: &ctx.lab.calibration,
+            colors: &ctx.lab.colors,
+            lighting: random_lighting(&mut ChaCha8Rng::seed_from_u64(spec.seed ^ LIGHT_SEED)),
+            noise_seed: spec.seed,
+            period_ns: frame_ns,
+            source: ctx.detections,
+        },
+    );
+    if ctx.trace {
+        camera = camera.with_trace();
+    }
+    let mut planner = Planner::new(ctx.planner.clone(), ctx.task, 1);
+    let period = cell.period_ns();
+    let end_ns = T0_NS + ctx.timeout_ns;
+    let mut t = T0_NS;
+    let mut next_frame_ns = T0_NS + frame_ns;
+    let mut frame_index = 1u64;
+    let planner_start = T0_NS + ctx.planner_start_ns.max(PLANNER_PERIOD_NS);
+    let mut next_plan_ns = planner_start;
+    let mut camera_ticks = 0;
+    let mut plan_seq = 0;
+    let mut status = None;
+    let mut timed_out = false;
+    let mut failure: Option<String> = None;
+    let mut trace = Vec::new();
+    let mut world_seen = 0;
+    let mut following: Option<(u64, trajectory::Plan)> = None;
+    let mut max_tracking_mm: f64 = 0.0;
+    while !planner.finished() {
+        if t >= end_ns {
+            timed_out = true;
+            break;
+        }
+        t += period;
+        cell.tick(t)?;
+        camera.advance(t, cell.state());
+        if let Some((id, plan)) = &following {
+            let state = cell.state();
+            if state.plan_id == *id {
+                let planned = plan.sample(state.plan_time_ns as f64 / 1e9).q_rad;
+                let arm = &ctx.planner.arm;
+                let a = arm.fk(&planned).position_mm();
+                let b = arm.fk(&cell.snapshot().joint_rad).position_mm();
+                let d = (0..3).map(|i| (a[i] - b[i]).powi(2)).sum::<f64>().sqrt();
+                max_tracking_mm = max_tracking_mm.max(d);
+            }
+        }
+        if ctx.trace {
+            for line in camera.take_trace() {
+                trace.push(format!("{:8.3} s camera: {line}", (t - T0_NS) as f64 / 1e9));
+            }
+        }
+        if t >= next_frame_ns {
+            frame_index += 1;
+            next_frame_ns = T0_NS + frame_index * 1_000_000_000 / rate_hz;
+            camera_ticks += 1;
+            let world_ns = cell.world().time_ns().unwrap_or(0);
+            // The planner runs (the supervisor started it) and waits for a picture this new.
+            let wanted = t >= planner_start
+                && planner
+                    .wants_frame_after_ns()
+                    .is_some_and(|after| world_ns >= after);
+            if wanted {
+                camera.capture(t, cell.world(), cell.snapshot())?;
+            }
+        }
+        if t >= next_plan_ns {
+            next_plan_ns += PLANNER_PERIOD_NS;
+            let out = planner.step(
+                t,
+                &Inputs {
+                    arm_state: Some(cell.state()),
+                    arm_status: cell.status(),
+                    detections: camera.newest(),
+                },
+            );
+            if let Some(plan) = &out.plan {
+                plan_seq += 1;
+                let mut wire = TrajectoryV1::default();
+                wire.write_plan(plan_seq, t, plan.plan_id, &plan.plan)?;
+                cell.send_plan(wire);
+                following = Some((plan.plan_id, plan.plan.clone()));
+            }
+            for event in &out.events {
+                if let LogEvent::Failed { reason } = event {
+                    failure = Some(reason.clone());
+                }
+                if ctx.trace {
+                    trace.push(format!(
+                        "{:8.3} s planner: {event}",
+                        (t - T0_NS) as f64 / 1e9
+                    ));
+                }
+            }
+            status = Some(out.status);
+        }
+        if ctx.trace && cell.world_events().len() > world_seen {
+            for e in &cell.world_events()[world_seen..] {
+                trace.push(format!(
+                    "{:8.3} s world: {:?}",
+                    (e.t_ns.saturating_sub(T0_NS)) as f64 / 1e9,
+                    e.event
+                ));
+            }
+            world_seen = cell.world_events().len();
+        }
+    }
+    let duration_s = status.map_or(0.0, |s| s.elapsed_ns as f64 / 1e9);
+    // The status message is cut to its wire capacity; a failure's whole reason is in the log.
+    let message = failure.unwrap_or_else(|| {
+        status
+            .as_ref()
+            .and_then(|s| s.message().ok())
+            .unwrap_or("")
+            .to_owned()
+    });
+    let planner_end_ns = t;
+    while t < planner_end_ns + AFTERMATH_NS {
+        t += period;
+        cell.tick(t)?;
+    }
+    if ctx.trace {
+        for e in &cell.world_events()[world_seen..] {
+            trace.push(format!(
+                "{:8.3} s world (aftermath): {:?}",
+                (e.t_ns.saturating_sub(T0_NS)) as f64 / 1e9,
+                e.event
+            ));
+        }
+    }
+    let world = cell.world().world();
+    let counts = world.counts();
+    let colors = target_colors(ctx);
+    let check = score::check_world(ctx.task, ctx.planner, &colors, world);
+    let step = planner.task_step();
+    let reason = if timed_out {
+        format!(
+            "timeout after {:.0} s of simulated time ({step}: {message})",
+            ctx.timeout_ns as f64 / 1e9
+        )
+    } else if step != TaskStep::Done {
+        format!("planner {step}: {message}")
+    } else if !check.agrees {
+        format!("planner done but the world disagrees: {}", check.detail)
+    } else if counts.dropped > 0 || counts.knocked > 0 {
+        format!(
+            "{} dropped, {} knocked: {}",
+            counts.dropped,
+            counts.knocked,
+            first_mishap(cell.world_events().iter().map(|e| &e.event))
+        )
+    } else {
+        "done".to_owned()
+    };
+    let success = !timed_out
+        && step == TaskStep::Done
+        && check.agrees
+        && counts.dropped == 0
+        && counts.knocked == 0;
+    let moved = world
+        .blocks()
+        .zip(&start)
+        .filter(|(b, s)| {
+            (0..3)
+                .map(|i| (b.centre_mm[i] - s[i]).powi(2))
+                .sum::<f64>()
+                .sqrt()
+                > MOVED_MM
+        })
+        .count();
+    let core_status = cell.status().copied().unwrap_or_default();
+    let cam = camera.counters();
+    Ok(SceneOutcome {
+        index: spec.index,
+        seed: spec.seed,
+        pre_stacked: spec.pre_stacked,
+        success,
+        planner_step: step.to_string(),
+        duration_s,
+        reason,
+        planner_message: message,
+        world_agrees: check.agrees,
+        stack: check.stack.iter().map(|c| c.name().to_owned()).collect(),
+        dropped: counts.dropped,
+        knocked: counts.knocked,
+        grasped: counts.grasped,
+        blocks_moved: moved,
+        frames: cam.frames,
+        camera_ticks,
+        detections: cam.detections,
+        plans_sent: cell.counters().plans_sent,
+        plans_accepted: core_status.accepted_plans,
+        plans_rejected: core_status.rejected_plans,
+        max_tracking_mm,
+        simulated_s: (t - T0_NS) as f64 / 1e9,
+        trace,
+    })
+}
+
+/// The colours the task puts in order.
+pub fn target_colors(ctx: &RunContext<'_>) -> Vec<BlockColor> {
+    match ctx.task {
+        Task::PickStack(c) => c.to_vec(),
+        Task::Stack | Task::Line => ctx.planner.colors.clone(),
+    }
+}
+
+/// The first drop or knock, in words.
+fn first_mishap<'e>(mut events: impl Iterator<Item = &'e WorldEvent>) -> String {
+    events
+        .find(|e| matches!(e, WorldEvent::Dropped { .. } | WorldEvent::Knocked { .. }))
+        .map_or_else(String::new, |e| match *e {
+            WorldEvent::Dropped {
+                time_s, id, reason, ..
+            } => format!("block {id} dropped at world time {time_s:.2} s ({reason:?})"),
+            WorldEvent::Knocked {
+                time_s,
+                id,
+                cause,
+                moved_mm,
+                ..
+            } => format!(
+                "block {id} knocked at world time {time_s:.2} s by {cause:?}, moved {moved_mm:.1} mm"
+            ),
+            _ => String::new(),
+        })
+}

@@ -1,0 +1,267 @@
+//! The shell of `rexarm eval stack`: arguments, the progress bar on a terminal, the table or
+//! JSON on stdout, the result file.
+//!
+//! `--out FILE` holds the deterministic report only (the same seed gives a byte-identical
+//! file); the wall-clock figures (`realtime_factor`, `wall_s`, `calibration_wall_s`) are only in
+//! the `--json` output on stdout and in the table.
+
+use std::fmt::Write as _;
+use std::io::{IsTerminal, Write as _};
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use clap::Args;
+
+use super::EvalError;
+use super::stack::{
+    DetectionSource, Progress, StackEvalOptions, StackEvalReport, TaskChoice, evaluate_stack,
+};
+use crate::{CliError, load_config};
+
+/// Arguments of `rexarm eval stack`.
+#[derive(Debug, Args)]
+pub struct EvalStackArgs {
+    /// Scenes to run.
+    #[arg(long, default_value_t = 10)]
+    pub scenes: usize,
+    /// Seed of the run (camera, calibration, scenes `seed*1000+i`, light, noise): the same seed
+    /// gives the same report.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// The task the planner runs.
+    #[arg(long, value_enum, default_value_t = TaskChoice::Stack)]
+    pub task: TaskChoice,
+    /// pick-stack: the three colours, bottom first (default: the first three of [blocks] colors).
+    #[arg(long, value_delimiter = ',')]
+    pub colors: Vec<String>,
+    /// Share of the scenes whose blocks start partly stacked (up to three high).
+    #[arg(long, default_value_t = 0.3)]
+    pub pre_stacked_fraction: f64,
+    /// Simulated seconds after which a scene fails.
+    #[arg(long, default_value_t = 240.0)]
+    pub timeout_s: f64,
+    /// When the planner starts after the cell (servo loop, Arduino, camera), ms of simulated
+    /// time: the supervisor starts it after the others said `ready:`.
+    #[arg(long, default_value_t = 2000)]
+    pub planner_start_ms: u64,
+    /// Where the planner's detections come from: `camera` (rendered frames through the
+    /// detector, the real path) or, to tell camera trouble from the rest, `truth` (the world's
+    /// blocks with 1 mm noise, nothing rendered).
+    #[arg(long, value_enum, default_value_t = DetectionSource::Camera)]
+    pub detections: DetectionSource,
+    /// Threads to run scenes on (default: the available cores); the result does not depend on it.
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// Print JSON (and no progress).
+    #[arg(long)]
+    pub json: bool,
+    /// Also a line per scene in the table.
+    #[arg(long)]
+    pub verbose: bool,
+    /// Keep each scene's trace (the planner's log, the world's events) and print it (with
+    /// `--json`/`--out`: a `trace` array per scene).
+    #[arg(long)]
+    pub trace: bool,
+    /// Write the deterministic report (JSON, without the wall-clock figures) to this file.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+}
+
+fn input(e: EvalError) -> CliError {
+    CliError::Input(anyhow::Error::new(e))
+}
+
+/// `rexarm eval stack`.
+pub fn eval_stack(config: &Path, a: &EvalStackArgs) -> Result<String, CliError> {
+    let cell = load_config(config)?;
+    let mut options = StackEvalOptions::new(a.scenes, a.seed, a.task);
+    options.colors.clone_from(&a.colors);
+    options.pre_stacked_fraction = a.pre_stacked_fraction;
+    options.timeout_s = a.timeout_s;
+    options.trace = a.trace;
+    options.planner_start_ms = a.planner_start_ms;
+    options.detections = a.detections;
+    options.threads = a.threads.unwrap_or_else(|| {
+        std::thread::available_parallelism().map_or(1, std::num::NonZeroUsize::get)
+    });
+    let show = !a.json && std::io::stderr().is_terminal();
+    let start = Instant::now();
+    let mut calibrated_at = None;
+    let mut progress = |p: Progress| {
+        if let Progress::Scenes { .. } = p {
+            calibrated_at.get_or_insert_with(Instant::now);
+        }
+        if !show {
+            return;
+        }
+        let mut err = std::io::stderr().lock();
+        let _ = match p {
+            Progress::Calibrating => write!(err, "\rcalibrating the camera ..."),
+            Progress::Scenes {
+                done,
+                total,
+                successes,
+            } => {
+                let width = 30;
+                let filled = done * width / total.max(1);
+                write!(
+                    err,
+                    "\r[{}{}] scene {done}/{total}, {successes} succeeded, {:.0} s   ",
+                    "#".repeat(filled),
+                    "-".repeat(width - filled),
+                    start.elapsed().as_secs_f64()
+                )
+            }
+        };
+        let _ = err.flush();
+    };
+    let report = evaluate_stack(&cell, &options, &mut progress).map_err(input)?;
+    if show {
+        eprintln!();
+    }
+    let wall_s = start.elapsed().as_secs_f64();
+    let clock = WallClock::new(&report, wall_s, start, calibrated_at);
+    if let Some(path) = &a.out {
+        write_out(path, &report)?;
+    }
+    if a.json {
+        let mut value = serde_json::to_value(&report)
+            .map_err(|e| CliError::Input(anyhow::anyhow!("encoding the report: {e}")))?;
+        if let Some(map) = value.as_object_mut() {
+            map.insert("realtime_factor".into(), clock.realtime_factor.into());
+            map.insert("wall_s".into(), clock.wall_s.into());
+            map.insert("calibration_wall_s".into(), clock.calibration_wall_s.into());
+            map.insert("threads".into(), options.threads.into());
+        }
+        return serde_json::to_string(&value)
+            .map_err(|e| CliError::Input(anyhow::anyhow!("encoding the report: {e}")));
+    }
+    Ok(text_report(&report, &clock, options.threads, a.verbose))
+}
+
+/// The wall-clock figures of a run (not deterministic: never in `--out`).
+#[derive(Debug, Clone, Copy)]
+struct WallClock {
+    /// The whole run, s.
+    wall_s: f64,
+    /// The camera's calibration, s.
+    calibration_wall_s: f64,
+    /// Simulated seconds of the scenes per wall second of the scenes' phase.
+    realtime_factor: f64,
+}
+
+impl WallClock {
+    /// `calibrated`: when the scenes started (the first [`Progress::Scenes`]).
+    fn new(
+        report: &StackEvalReport,
+        wall_s: f64,
+        start: Instant,
+        calibrated: Option<Instant>,
+    ) -> Self {
+        let calibration_wall_s = calibrated
+            .map_or(0.0, |t| t.duration_since(start).as_secs_f64())
+            .min(wall_s);
+        let scenes_wall_s = wall_s - calibration_wall_s;
+        let realtime_factor = if scenes_wall_s > 0.0 {
+            report.simulated_s / scenes_wall_s
+        } else {
+            0.0
+        };
+        Self {
+            wall_s,
+            calibration_wall_s,
+            realtime_factor,
+        }
+    }
+}
+
+fn write_out(path: &Path, report: &StackEvalReport) -> Result<(), CliError> {
+    let text = serde_json::to_string_pretty(report)
+        .map_err(|e| CliError::Input(anyhow::anyhow!("encoding the report: {e}")))?;
+    std::fs::write(path, text + "\n").map_err(|e| {
+        input(EvalError::Output {
+            path: path.display().to_string(),
+            reason: e.to_string(),
+        })
+    })
+}
+
+fn text_report(r: &StackEvalReport, clock: &WallClock, threads: usize, verbose: bool) -> String {
+    let mut s = String::new();
+    let secs = |v: Option<f64>| v.map_or("-".to_owned(), |x| format!("{x:.1} s"));
+    let _ = writeln!(
+        s,
+        "task {} ({}), seed {}, {} scenes ({} pre-stacked), {}, camera rig seed {} calibrated by the lab (rms {:.3} px, {} discs)",
+        match r.task {
+            TaskChoice::Stack => "stack",
+            TaskChoice::Line => "line",
+            TaskChoice::PickStack => "pick-stack",
+        },
+        r.colors.join(" "),
+        r.seed,
+        r.scenes,
+        r.pre_stacked_scenes,
+        match r.detections {
+            DetectionSource::Camera => "detections from the rendered camera",
+            DetectionSource::Truth => "detections from the world's TRUTH (diagnosis)",
+        },
+        r.camera.rig_seed,
+        r.camera.intrinsic_rms_px,
+        r.camera.fiducials_matched
+    );
+    if verbose {
+        let _ = writeln!(
+            s,
+            "{:>5} {:>8} {:>4} {:>7} {:>9} {:>6} {:>6} {:>6} {:>5}  reason",
+            "scene", "seed", "pre", "success", "duration", "frames", "plans", "moved", "d/k"
+        );
+        for o in &r.per_scene {
+            let _ = writeln!(
+                s,
+                "{:>5} {:>8} {:>4} {:>7} {:>7.1} s {:>6} {:>6} {:>6} {:>2}/{:<2}  {}",
+                o.index,
+                o.seed,
+                if o.pre_stacked { "yes" } else { "no" },
+                if o.success { "yes" } else { "no" },
+                o.duration_s,
+                o.frames,
+                o.plans_sent,
+                o.blocks_moved,
+                o.dropped,
+                o.knocked,
+                o.reason
+            );
+        }
+    }
+    for o in r.per_scene.iter().filter(|o| !o.trace.is_empty()) {
+        let _ = writeln!(s, "trace of scene {} (seed {}):", o.index, o.seed);
+        for line in &o.trace {
+            let _ = writeln!(s, "  {line}");
+        }
+    }
+    let _ = writeln!(
+        s,
+        "| scenes | successes | median | p90 | dropped | knocked | frames | simulated | realtime |"
+    );
+    let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|");
+    let _ = writeln!(
+        s,
+        "| {} | {} ({:.0} %) | {} | {} | {} | {} | {} | {:.0} s | x{:.1} |",
+        r.scenes,
+        r.successes,
+        100.0 * r.successes as f64 / r.scenes.max(1) as f64,
+        secs(r.median_duration_s),
+        secs(r.p90_duration_s),
+        r.dropped_blocks,
+        r.knocked_blocks,
+        r.frames_rendered,
+        r.simulated_s,
+        clock.realtime_factor
+    );
+    let _ = write!(
+        s,
+        "took {:.1} s on {threads} threads (calibration {:.1} s)",
+        clock.wall_s, clock.calibration_wall_s
+    );
+    s
+}

@@ -1,0 +1,176 @@
+//! `rexarm eval stack` as a user runs it: the lockstep harness's mechanics end to end (frames
+//! rendered only while the planner waits, plans taken by the servo core, blocks moved in the
+//! world), the JSON's keys, the same bytes for the same seed whatever the thread count; and bad
+//! options refused with exit status 1.
+//!
+//! The planner's success is not asserted (it is what the evaluation measures); the full
+//! evaluation is `cargo test -p rexarm --release --test eval_stack_cli -- --ignored`.
+#![allow(clippy::expect_used, clippy::unwrap_used)]
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+use serde_json::Value;
+
+fn workspace() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+fn rexarm(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_rexarm"))
+        .current_dir(workspace())
+        .args(args)
+        .output()
+        .expect("run rexarm")
+}
+
+fn text(o: &Output) -> (String, String) {
+    (
+        String::from_utf8_lossy(&o.stdout).into_owned(),
+        String::from_utf8_lossy(&o.stderr).into_owned(),
+    )
+}
+
+#[test]
+fn lockstep_scenes_run_end_to_end_deterministically_on_any_thread_count() {
+    let dir = tempfile::tempdir().unwrap();
+    let a = dir.path().join("a.json");
+    let b = dir.path().join("b.json");
+    // Two short scenes (10 s of simulated time each: the first pick and place happen).
+    let common = [
+        "eval",
+        "stack",
+        "--scenes",
+        "2",
+        "--seed",
+        "3",
+        "--timeout-s",
+        "10",
+    ];
+    let mut one = common.to_vec();
+    one.extend(["--threads", "1", "--out", a.to_str().unwrap()]);
+    let o = rexarm(&one);
+    let (out, err) = text(&o);
+    assert!(o.status.success(), "{out}\n{err}");
+    assert!(out.contains("| scenes | successes |"), "{out}");
+    assert!(err.is_empty(), "no progress bar off a terminal: {err}");
+    let mut two = common.to_vec();
+    two.extend(["--threads", "2", "--json", "--out", b.to_str().unwrap()]);
+    let o = rexarm(&two);
+    let (out, err) = text(&o);
+    assert!(o.status.success(), "{out}\n{err}");
+    assert!(err.is_empty(), "--json is quiet: {err}");
+    let file_a = std::fs::read(&a).unwrap();
+    let file_b = std::fs::read(&b).unwrap();
+    assert_eq!(file_a, file_b, "the same seed on 1 and 2 threads");
+
+    let v: Value = serde_json::from_str(out.trim()).unwrap();
+    for key in [
+        "scenes",
+        "successes",
+        "median_duration_s",
+        "p90_duration_s",
+        "dropped_blocks",
+        "knocked_blocks",
+        "realtime_factor",
+        "task",
+        "seed",
+        "per_scene",
+    ] {
+        assert!(v.get(key).is_some(), "stdout JSON lacks {key}: {v}");
+    }
+    assert!(v["realtime_factor"].as_f64().unwrap() > 0.0);
+    assert_eq!(v["scenes"], 2);
+    assert_eq!(v["task"], "stack");
+    let file: Value = serde_json::from_slice(&file_a).unwrap();
+    assert!(
+        file.get("realtime_factor").is_none(),
+        "wall time is not in --out"
+    );
+    assert!(file.get("wall_s").is_none());
+    assert_eq!(file["per_scene"], v["per_scene"]);
+
+    for s in v["per_scene"].as_array().unwrap() {
+        let n = |k: &str| s[k].as_u64().unwrap_or_else(|| panic!("{k}: {s}"));
+        assert!(s["seed"].as_u64().unwrap() >= 3000, "{s}");
+        assert!(s.get("pre_stacked").is_some() && s.get("reason").is_some());
+        // Frames only while the planner waits: far fewer than the camera's 30 Hz ticks.
+        assert!(n("frames") > 0, "{s}");
+        assert!(n("camera_ticks") >= 9 * 30, "{s}");
+        assert!(n("frames") * 4 < n("camera_ticks"), "{s}");
+        assert!(n("detections") > 0 && n("detections") <= n("frames"), "{s}");
+        // The servo core took every plan the planner sent, and the world moved blocks.
+        assert!(n("plans_sent") >= 2, "{s}");
+        assert_eq!(n("plans_accepted"), n("plans_sent"), "{s}");
+        assert_eq!(n("plans_rejected"), 0, "{s}");
+        assert!(n("grasped") >= 1, "{s}");
+        assert!(n("blocks_moved") >= 1, "{s}");
+        assert!(s["max_tracking_mm"].as_f64().unwrap() > 0.0, "{s}");
+        let sim = s["simulated_s"].as_f64().unwrap();
+        assert!((10.0..=12.0).contains(&sim), "timeout plus aftermath: {s}");
+    }
+}
+
+#[test]
+fn bad_options_exit_1_naming_the_option() {
+    let cases: [(&[&str], &str); 6] = [
+        (&["--scenes", "0"], "--scenes"),
+        (&["--pre-stacked-fraction", "1.5"], "--pre-stacked-fraction"),
+        (&["--threads", "0"], "--threads"),
+        (&["--timeout-s", "0.5"], "--timeout-s"),
+        (&["--colors", "red,blue,green"], "only the pick-stack task"),
+        (
+            &["--task", "pick-stack", "--colors", "red,red,blue"],
+            "three different colours",
+        ),
+    ];
+    for (extra, needle) in cases {
+        let mut args = vec!["eval", "stack", "--json"];
+        args.extend_from_slice(extra);
+        let o = rexarm(&args);
+        let (out, err) = text(&o);
+        assert_eq!(o.status.code(), Some(1), "{extra:?}: {out}\n{err}");
+        assert!(err.contains(needle), "{extra:?}: {err}");
+        let v: Value = serde_json::from_str(out.trim()).unwrap();
+        assert!(v["error"].as_str().unwrap().contains(needle), "{v}");
+    }
+    let o = rexarm(&[
+        "eval",
+        "stack",
+        "--task",
+        "pick-stack",
+        "--colors",
+        "red,teal,blue",
+    ]);
+    let (_, err) = text(&o);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(
+        err.contains("teal") && err.contains("not a colour"),
+        "{err}"
+    );
+    let o = rexarm(&["eval", "stack", "--task", "towers"]);
+    let (_, err) = text(&o);
+    assert!(!o.status.success(), "an unknown task is refused");
+    assert!(err.contains("towers"), "{err}");
+}
+
+#[test]
+#[ignore = "the evaluation: 10 scenes of each task in lockstep; prints the figures"]
+fn evaluation_of_every_task() {
+    for task in ["stack", "line", "pick-stack"] {
+        let o = rexarm(&[
+            "eval",
+            "stack",
+            "--task",
+            task,
+            "--scenes",
+            "10",
+            "--seed",
+            "1",
+            "--verbose",
+        ]);
+        let (out, err) = text(&o);
+        assert!(o.status.success(), "{out}\n{err}");
+        println!("{task}:\n{out}");
+    }
+}

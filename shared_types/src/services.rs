@@ -105,6 +105,20 @@ impl Qos {
         builder.buffer_size(self.subscriber_buffer_size)
     }
 
+    /// Applies the largest buffer the service allows to a subscriber builder: for a reader that
+    /// must see every sample between two polls (a recorder, a test), not only the newest.
+    pub fn apply_keep_all_subscriber<'f, P, H, S>(
+        &self,
+        builder: PortFactorySubscriber<'f, S, P, H>,
+    ) -> PortFactorySubscriber<'f, S, P, H>
+    where
+        P: core::fmt::Debug + IceoryxSend + ?Sized,
+        H: core::fmt::Debug + ZeroCopySend,
+        S: Service,
+    {
+        builder.buffer_size(self.subscriber_max_buffer_size)
+    }
+
     /// Samples each publisher preallocates in shared memory.
     pub const fn samples_per_publisher(&self) -> usize {
         self.max_subscribers

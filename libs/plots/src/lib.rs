@@ -1,5 +1,6 @@
 //! PNG charts of what the arm did: stacked time-series panels (joint angles, gripper world
-//! coordinates, as the seed's Figs. 4 to 6) and histograms (the servo loop's jitter).
+//! coordinates, as the seed's Figs. 4 to 6), a path figure (time panels beside a top view with
+//! equal scales, [`panels_with_top_view`]) and histograms (the servo loop's jitter).
 //!
 //! Text is drawn with a TrueType font loaded from the system (Debian `fonts-dejavu-core`, which
 //! `scripts/test` and `scripts/demo` install), so no font stack or X server is involved.
@@ -9,6 +10,9 @@ use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
 use plotters::prelude::*;
+
+mod xy;
+pub use xy::{equal_ranges, panels_with_top_view};
 
 /// Where the font is looked for, first found wins.
 pub const FONT_PATHS: [&str; 2] = [

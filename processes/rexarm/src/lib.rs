@@ -17,6 +17,7 @@ mod detect_cmd;
 pub mod eval;
 mod kinematics_cmd;
 mod plan_cmd;
+pub mod record;
 mod repeat_cmd;
 mod teach_cmd;
 mod waypoints;
@@ -64,7 +65,11 @@ pub enum Command {
     Detect(DetectArgs),
     /// Calibrate the camera: intrinsic, register, depth, extrinsic, auto, colors (seed V).
     Calibrate(CalibrateArgs),
-    /// Evaluate on the virtual cell: `detect` (the vision path on rendered scenes).
+    /// Record a run (arm/state, task/status, camera/frame, vision/blocks) until Ctrl-C, then
+    /// write joints.csv and the pictures (joints, gripper path, jitter, final frame) into --out.
+    Record(record::RecordArgs),
+    /// Evaluate on the virtual cell: `detect` (the vision path on rendered scenes), `stack` (the
+    /// whole stack in lockstep on a virtual clock: success rate, task times).
     Eval(eval::EvalArgs),
 }
 
@@ -109,6 +114,7 @@ pub fn run(cli: Cli) -> ExitCode {
         Command::Teach(args) => (teach_cmd::teach(&cli.config, args), false),
         Command::Repeat(args) => (repeat_cmd::repeat(&cli.config, args), false),
         Command::Arm(args) => (repeat_cmd::arm(args), args.json),
+        Command::Record(args) => (record::record(&cli.config, args), false),
         Command::Eval(args) => (eval::eval(&cli.config, args), args.what.json()),
     };
     let mut stdout = std::io::stdout().lock();

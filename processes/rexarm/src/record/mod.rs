@@ -1,0 +1,217 @@
+//! `rexarm record`: records a run from the outside, then draws it.
+//!
+//! It subscribes to `arm/state` (every sample, the largest buffer the service allows),
+//! `task/status` (every change), `camera/frame` (the newest, copied four times a second) and
+//! `vision/blocks` (the newest), logs `ready:`, and records until SIGINT or SIGTERM (or, with
+//! `--until-task-end`, until the planner reports the task done or failed). Then it
+//! writes into `--out DIR`:
+//!
+//! * `joints.csv` (`t_s`, `q1_deg` .. `q6_deg`, `pump`, `plan_id`, `lateness_us`) and
+//!   `joints.png`, the six joint angles over time;
+//! * `task.csv`, the planner's steps as they changed;
+//! * `gripper_path.png`, the cup's world x, y, z over time and its track from above (forward
+//!   kinematics of the recorded joints with the config's arm);
+//! * `jitter.png`, the histogram of the servo loop's wake-up lateness with p50, p99 and max in
+//!   its title (the figures are printed too);
+//! * `final_frame.png`, the newest frame with the newest detections drawn as `rexarm detect
+//!   --overlay` draws them. The boxes are the blocks' top faces projected with `--calib FILE`,
+//!   or else with an automatic calibration from the first frame recorded (as `block_detector
+//!   --auto-calibrate` does); if neither is to be had, squares mark the detected centres.
+
+mod data;
+mod listen;
+mod pictures;
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, anyhow};
+use clap::Args;
+use shared_types::services::ServiceNames;
+use vision::Calibration;
+
+pub use data::{JOINTS_HEADER, JointRow, Recorded, TASK_HEADER, TaskRow};
+
+use crate::{CliError, load_config};
+
+/// Arguments of `rexarm record`.
+#[derive(Debug, Args)]
+pub struct RecordArgs {
+    /// Directory to write the files into (created if missing).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// iceoryx2 service namespace of the set to record.
+    #[arg(long, env = "REXARM_NAMESPACE", default_value = ServiceNames::DEFAULT_NAMESPACE)]
+    pub namespace: String,
+    /// Calibration for drawing the detections (default: automatic, from the first frame).
+    #[arg(long)]
+    pub calib: Option<PathBuf>,
+    /// Also stop by itself once `task/status` says the task is done or failed.
+    #[arg(long)]
+    pub until_task_end: bool,
+}
+
+/// Makes `dir` and proves it writable, before anything is subscribed.
+fn writable_dir(dir: &Path) -> anyhow::Result<()> {
+    std::fs::create_dir_all(dir)
+        .with_context(|| format!("--out {}: cannot create the directory", dir.display()))?;
+    let probe = dir.join(".rexarm-record-probe");
+    std::fs::write(&probe, b"")
+        .with_context(|| format!("--out {}: cannot write into the directory", dir.display()))?;
+    std::fs::remove_file(&probe)
+        .with_context(|| format!("--out {}: cannot remove {}", dir.display(), probe.display()))?;
+    Ok(())
+}
+
+fn write(dir: &Path, name: &str, text: &str) -> anyhow::Result<()> {
+    let path = dir.join(name);
+    std::fs::write(&path, text).with_context(|| format!("writing {}", path.display()))
+}
+
+/// The calibration that draws the boxes: `--calib`, else automatic from the first frame (then
+/// the last), else none (with the reason).
+fn drawing_calibration(
+    cell: &rt_config::CellConfig,
+    preset: Option<Calibration>,
+    seen: &listen::Seen,
+) -> (Option<Calibration>, String) {
+    if let Some(cal) = preset {
+        let how = format!("{} (--calib)", cal.describe());
+        return (Some(cal), how);
+    }
+    let mut why = String::from("no camera frame recorded");
+    for frame in [&seen.first_frame, &seen.last_frame].into_iter().flatten() {
+        let inputs = vision::auto::AutoInputs::from_config(
+            cell,
+            None,
+            None,
+            vision::calibration::utc_now(),
+            vec![format!("camera/frame seq {}", frame.seq)],
+        );
+        match vision::auto::auto_calibrate(vision::FrameRef::from_camera_frame(frame), &inputs) {
+            Ok((cal, _)) => {
+                let how = format!("{} (automatic, frame {})", cal.describe(), frame.seq);
+                return (Some(cal), how);
+            }
+            Err(e) => why = format!("automatic calibration failed on frame {}: {e}", frame.seq),
+        }
+    }
+    (None, why)
+}
+
+/// `rexarm record`.
+pub fn record(config: &Path, args: &RecordArgs) -> Result<String, CliError> {
+    let cell = load_config(config)?;
+    let names = ServiceNames::new(&args.namespace).map_err(|e| anyhow!("--namespace: {e}"))?;
+    let preset = match &args.calib {
+        Some(path) => Some(
+            Calibration::load(path)
+                .with_context(|| format!("--calib {}: loading the calibration", path.display()))?,
+        ),
+        None => None,
+    };
+    writable_dir(&args.out)?;
+    let period_ns = u64::from(cell.realtime().period_us) * 1000;
+    let seen = listen::listen(
+        &names,
+        period_ns,
+        &args.out.display().to_string(),
+        args.until_task_end,
+    )?;
+    eprintln!(
+        "rexarm record: stopping after {:.1} s: {} arm states, {} task changes; writing {}",
+        seen.elapsed.as_secs_f64(),
+        seen.recorded.joints.len(),
+        seen.recorded.task.len(),
+        args.out.display()
+    );
+    finish(&cell, &args.out, preset, &seen).map_err(CliError::Input)
+}
+
+/// Writes every file of a recording and says what was written.
+fn finish(
+    cell: &rt_config::CellConfig,
+    out: &Path,
+    preset: Option<Calibration>,
+    seen: &listen::Seen,
+) -> anyhow::Result<String> {
+    let r = &seen.recorded;
+    let origin = r.origin_ns();
+    let mut text = String::new();
+    write(out, "joints.csv", &data::joints_csv(&r.joints, origin))?;
+    write(out, "task.csv", &data::task_csv(&r.task, origin))?;
+    let _ = writeln!(
+        text,
+        "recorded {:.1} s on {}: {} arm states ({} lost between polls, {} not kept, {} invalid), {} task changes",
+        seen.elapsed.as_secs_f64(),
+        out.display(),
+        r.joints.len(),
+        r.tracker.lost_samples,
+        seen.not_kept,
+        seen.invalid,
+        r.task.len()
+    );
+    let mut missing = Vec::new();
+    if r.joints.is_empty() {
+        missing.push("no arm/state sample: joints.png, gripper_path.png and jitter.png not drawn (is servo_loop running on this namespace?)".to_owned());
+    } else {
+        pictures::joints_png(&out.join("joints.png"), r)?;
+        pictures::gripper_path_png(&out.join("gripper_path.png"), cell.arm(), r)?;
+        let lateness = data::lateness(r);
+        pictures::jitter_png(&out.join("jitter.png"), &lateness)?;
+        let f = &lateness.figures;
+        let us = |v: Option<u64>| v.map_or(f64::NAN, |ns| ns as f64 / 1e3);
+        let _ = writeln!(
+            text,
+            "servo loop wake-up lateness: p50 {:.1} us, p99 {:.1} us, max {:.1} us over {} cycles; {} late cycles",
+            us(f.p50_ns),
+            us(f.p99_ns),
+            us(f.max_ns),
+            f.count,
+            f.overruns
+        );
+    }
+    match &seen.last_frame {
+        Some(frame) => {
+            let (cal, how) = drawing_calibration(cell, preset, seen);
+            let blocks = seen.last_blocks.as_ref().map_or_else(Vec::new, |b| {
+                pictures::overlay_blocks(b, cell.blocks().size_mm, cal.as_ref())
+            });
+            pictures::final_frame_png(&out.join("final_frame.png"), frame, &blocks)?;
+            let of_frame = seen.last_blocks.as_ref().map_or_else(
+                || "no detections".to_owned(),
+                |b| format!("detections of frame {}", b.frame_seq),
+            );
+            let _ = writeln!(
+                text,
+                "final frame {}: {} blocks drawn ({of_frame}); boxes from {how}",
+                frame.seq,
+                blocks.len()
+            );
+        }
+        None => missing.push("no camera frame: final_frame.png not drawn".to_owned()),
+    }
+    for m in &missing {
+        let _ = writeln!(text, "{m}");
+    }
+    let _ = write!(
+        text,
+        "files: joints.csv task.csv{}{}",
+        if r.joints.is_empty() {
+            ""
+        } else {
+            " joints.png gripper_path.png jitter.png"
+        },
+        if seen.last_frame.is_some() {
+            " final_frame.png"
+        } else {
+            ""
+        }
+    );
+    if r.joints.is_empty() {
+        return Err(anyhow!(
+            "{text}\nnothing was published on arm/state while recording"
+        ));
+    }
+    Ok(text)
+}

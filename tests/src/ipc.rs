@@ -10,7 +10,8 @@ use iceoryx2::prelude::*;
 use shared_types::services::Qos;
 
 /// A subscriber of `name` with the service's `qos` that keeps every sample between polls (the
-/// largest buffer the service allows), so a test sees every 1 kHz arm state.
+/// largest buffer the service allows, [`Qos::apply_keep_all_subscriber`]), so a test sees every
+/// 1 kHz arm state.
 ///
 /// # Panics
 /// When the service cannot be opened with `qos` or the port cannot be created.
@@ -22,11 +23,11 @@ pub fn keep_all_subscriber<T>(
 where
     T: ZeroCopySend + Debug + 'static,
 {
-    qos.apply(node.service_builder(name).publish_subscribe::<T>())
+    let service = qos
+        .apply(node.service_builder(name).publish_subscribe::<T>())
         .open_or_create()
-        .unwrap()
-        .subscriber_builder()
-        .buffer_size(qos.subscriber_max_buffer_size)
+        .unwrap();
+    qos.apply_keep_all_subscriber(service.subscriber_builder())
         .create()
         .unwrap()
 }

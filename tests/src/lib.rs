@@ -11,9 +11,14 @@ use std::process::{Command, Output};
 
 mod ipc;
 mod process;
+mod set;
 
 pub use ipc::keep_all_subscriber;
 pub use process::{Proc, test_cell_file};
+pub use set::{
+    FullSetLock, SET_BINARIES, STUCK_LIMIT, SupervisedSet, full_set_lock, pid_alive,
+    release_bin_dir,
+};
 
 /// The repository root.
 pub fn repo_root() -> PathBuf {

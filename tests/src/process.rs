@@ -24,8 +24,17 @@ impl Proc {
     /// # Panics
     /// When the binary is missing or cannot start.
     pub fn spawn(name: &'static str, args: &[&str], log: PathBuf) -> Self {
+        Self::spawn_program(name, &binary(name), args, log)
+    }
+
+    /// Starts the executable `program` (called `name` in messages) from the repository root
+    /// with `args`, stderr into `log`.
+    ///
+    /// # Panics
+    /// When it cannot start.
+    pub fn spawn_program(name: &'static str, program: &Path, args: &[&str], log: PathBuf) -> Self {
         let out = File::create(&log).unwrap();
-        let child = Command::new(binary(name))
+        let child = Command::new(program)
             .current_dir(repo_root())
             .args(args)
             .env("RUST_LOG", "info")

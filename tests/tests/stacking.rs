@@ -1,0 +1,224 @@
+//! The stacking run (issue 5) on the real process set under the supervisor: the virtual cell,
+//! servo_loop, camera_ingest, block_detector and task_planner, started from the release binaries
+//! (see `system_tests::release_bin_dir`) as `scripts/rexarm-up` starts them.
+//!
+//! Each test holds the machine-wide full-set lock, so two sets never run at once. The planner's
+//! account (`summary.json`) is checked against the world's truth (`sim/world_summary.json`), and
+//! on failure every log's tail is printed.
+//!
+//! The scene seed is `REXARM_STACK_SEED` (default 1).
+//! Build first: `cargo build --release --locked -p supervisor -p virtual_cell -p servo_loop
+//! -p camera_ingest -p block_detector -p task_planner` (scripts/test does).
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use std::time::Duration;
+
+use iceoryx2::prelude::*;
+use shared_types::BlockColor;
+use shared_types::services::ServiceNames;
+use system_tests::{SupervisedSet, pid_alive};
+
+/// The longest a whole stacking run may take here (the planner's own budget is far below).
+const RUN_TIMEOUT: Duration = Duration::from_secs(240);
+
+/// Every colour bottom to top: the tower of task 3.
+fn tower() -> Vec<String> {
+    BlockColor::ALL
+        .iter()
+        .map(|c| c.name().to_owned())
+        .collect()
+}
+
+fn seed() -> String {
+    std::env::var("REXARM_STACK_SEED").unwrap_or_else(|_| "1".to_owned())
+}
+
+fn strings(v: &serde_json::Value) -> Vec<String> {
+    v.as_array()
+        .unwrap_or_else(|| panic!("not an array: {v}"))
+        .iter()
+        .map(|s| s.as_str().unwrap().to_owned())
+        .collect()
+}
+
+/// The planner's summary says the tower is done, in order.
+fn assert_summary_done(set: &SupervisedSet) {
+    let s = set.json("summary.json");
+    assert_eq!(s["task"], "stack", "{s}");
+    assert_eq!(s["success"], true, "{s}");
+    assert_eq!(strings(&s["order"]), tower(), "{s}");
+    assert_eq!(s["blocks_placed"].as_u64(), Some(8), "{s}");
+}
+
+/// The world's truth: the stack holds the eight colours in order; returns the counts.
+fn assert_truth_tower(set: &SupervisedSet) -> serde_json::Value {
+    let w = set.json("sim/world_summary.json");
+    assert_eq!(
+        strings(&w["stack"]["colors"]),
+        tower(),
+        "truth: {}",
+        w["stack"]
+    );
+    assert!(
+        w["held"].is_null(),
+        "truth: the cup still holds {}",
+        w["held"]
+    );
+    w["counts"].clone()
+}
+
+#[test]
+fn the_real_set_stacks_eight_blocks() {
+    let names = ServiceNames::isolated("stack-eight").unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let seed = seed();
+    let mut set = SupervisedSet::start(
+        dir.path(),
+        names.namespace(),
+        &["--task", "stack", "--scene-seed", &seed],
+    );
+    let code = set.wait_exit(RUN_TIMEOUT);
+    assert_eq!(code, Some(0), "the run did not end with the task done");
+    assert_summary_done(&set);
+    let counts = assert_truth_tower(&set);
+    assert_eq!(counts["dropped"].as_u64(), Some(0), "truth: {counts}");
+    assert_eq!(counts["knocked"].as_u64(), Some(0), "truth: {counts}");
+    let s = set.json("summary.json");
+    assert_eq!(s["dropped"].as_u64(), Some(0), "{s}");
+    eprintln!(
+        "stacked in {:.1} s of planner time ({:.1} s wall for the whole run), seed {seed}",
+        s["duration_s"].as_f64().unwrap_or(f64::NAN),
+        set.elapsed_s()
+    );
+}
+
+#[test]
+fn killed_detector_and_planner_are_restarted_and_the_tower_is_finished() {
+    let names = ServiceNames::isolated("stack-kill").unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let seed = seed();
+    let mut set = SupervisedSet::start(
+        dir.path(),
+        names.namespace(),
+        &["--task", "stack", "--scene-seed", &seed],
+    );
+    // The planner logs `COLOR placed: layer N, ...` after each verified place.
+    set.wait_for_child_lines("task_planner", " placed: layer", 2, RUN_TIMEOUT);
+    let detector = set.pid_of("block_detector").unwrap();
+    // SAFETY: SIGKILL to a pid the supervisor started for this test's set.
+    unsafe { libc::kill(detector, libc::SIGKILL) };
+    set.wait_for_lines("restarting block_detector (pid", 1, Duration::from_secs(30));
+    assert_ne!(set.pid_of("block_detector"), Some(detector));
+
+    let placed = set.count_child_lines("task_planner", " placed: layer");
+    set.wait_for_child_lines("task_planner", " placed: layer", placed + 1, RUN_TIMEOUT);
+    let planner = set.pid_of("task_planner").unwrap();
+    // SAFETY: as above.
+    unsafe { libc::kill(planner, libc::SIGKILL) };
+    set.wait_for_lines("restarting task_planner (pid", 1, Duration::from_secs(30));
+
+    let code = set.wait_exit(RUN_TIMEOUT);
+    assert_eq!(code, Some(0), "the run did not end with the task done");
+    let report = set.json("supervisor.json");
+    let restarts = |name: &str| {
+        report["processes"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|p| p["name"] == name)
+            .and_then(|p| p["restarts"].as_u64())
+    };
+    assert_eq!(restarts("block_detector"), Some(1), "{report}");
+    assert_eq!(restarts("task_planner"), Some(1), "{report}");
+    assert_eq!(restarts("servo_loop"), Some(0), "{report}");
+    assert_summary_done(&set);
+    // The tower is finished (the truth agrees); a restart mid-carry may nudge a block on its way
+    // (the new planner sets the held block down where the arm is before it looks again).
+    let counts = assert_truth_tower(&set);
+    assert_eq!(counts["dropped"].as_u64(), Some(0), "truth: {counts}");
+    eprintln!("after two SIGKILLs: {counts}");
+}
+
+/// The iceoryx2 services of `namespace` and the tokens their files are named by.
+fn services_of(namespace: &str) -> (Vec<String>, Vec<String>) {
+    let prefix = format!("{namespace}/");
+    let (mut names, mut tokens) = (Vec::new(), Vec::new());
+    ipc::Service::list(Config::global_config(), |s| {
+        let name = s.static_details.name().as_str().to_owned();
+        if name.starts_with(&prefix) {
+            names.push(name);
+            tokens.push(s.static_details.service_hash().as_str().to_owned());
+            tokens.push(s.static_details.unique_service_id().value().to_string());
+        }
+        CallbackProgression::Continue
+    })
+    .unwrap();
+    (names, tokens)
+}
+
+/// Files under /dev/shm and /tmp/iceoryx2 whose name holds one of `tokens`.
+fn files_with(tokens: &[String]) -> Vec<String> {
+    fn walk(dir: &std::path::Path, out: &mut Vec<std::path::PathBuf>) {
+        for e in std::fs::read_dir(dir).into_iter().flatten().flatten() {
+            let p = e.path();
+            if e.file_type().is_ok_and(|t| t.is_dir()) {
+                walk(&p, out);
+            }
+            out.push(p);
+        }
+    }
+    let mut files = Vec::new();
+    for root in ["/dev/shm", "/tmp/iceoryx2"] {
+        walk(std::path::Path::new(root), &mut files);
+    }
+    files
+        .into_iter()
+        .map(|p| p.display().to_string())
+        .filter(|p| {
+            let name = p.rsplit('/').next().unwrap_or_default();
+            tokens.iter().any(|t| !t.is_empty() && name.contains(t))
+        })
+        .collect()
+}
+
+#[test]
+fn sigterm_to_the_supervisor_leaves_nothing() {
+    let names = ServiceNames::isolated("stack-sigterm").unwrap();
+    let ns = names.namespace().to_owned();
+    let dir = tempfile::tempdir().unwrap();
+    let seed = seed();
+    let mut set =
+        SupervisedSet::start(dir.path(), &ns, &["--task", "stack", "--scene-seed", &seed]);
+    set.wait_for_child_lines(
+        "task_planner",
+        "task stack started",
+        1,
+        Duration::from_secs(90),
+    );
+    // Let the arm get going: the first plan is sent at the start.
+    std::thread::sleep(Duration::from_secs(2));
+    let pids = set.all_pids();
+    assert_eq!(pids.len(), 5, "{pids:?}");
+    let (services, tokens) = services_of(&ns);
+    assert!(
+        services.len() >= 8,
+        "the running set has only these services: {services:?}"
+    );
+    assert!(
+        !files_with(&tokens).is_empty(),
+        "the running set's services have no files under /dev/shm or /tmp/iceoryx2"
+    );
+
+    set.supervisor.signal(libc::SIGTERM);
+    let code = set.wait_exit(Duration::from_secs(30));
+    assert_eq!(code, Some(128 + libc::SIGTERM), "exit status on SIGTERM");
+    let alive: Vec<_> = pids.iter().filter(|&&p| pid_alive(p)).collect();
+    assert!(
+        alive.is_empty(),
+        "still alive after the supervisor: {alive:?}"
+    );
+    let (left, _) = services_of(&ns);
+    assert!(left.is_empty(), "services left: {left:?}");
+    let files = files_with(&tokens);
+    assert!(files.is_empty(), "files left: {files:?}");
+}

@@ -117,6 +117,66 @@ fn finite_range(values: impl Iterator<Item = f64>) -> Option<(f64, f64)> {
     Some((lo - pad, hi + pad))
 }
 
+/// One panel of time series on `area` over `x_range`, each series in its palette colour (with a
+/// legend of the series' names when `legend`); `title` names the plot if the panel has no data.
+pub(crate) fn draw_panel(
+    title: &str,
+    area: &DrawingArea<BitMapBackend<'_>, plotters::coord::Shift>,
+    panel: &Panel,
+    (x0, x1): (f64, f64),
+    x_label: &str,
+    path: &Path,
+    legend: bool,
+) -> Result<(), PlotError> {
+    let ys = panel
+        .series
+        .iter()
+        .flat_map(|s| s.points.iter().map(|p| p.1));
+    let (y0, y1) = finite_range(ys).ok_or_else(|| PlotError::NoData {
+        title: title.to_string(),
+    })?;
+    let mut chart = ChartBuilder::on(area)
+        .caption(&panel.title, ("sans-serif", 16))
+        .margin(8)
+        .x_label_area_size(32)
+        .y_label_area_size(64)
+        .build_cartesian_2d(x0..x1, y0..y1)
+        .map_err(|e| draw_error(path, e))?;
+    chart
+        .configure_mesh()
+        .x_desc(x_label)
+        .y_desc(&panel.y_label)
+        .label_style(("sans-serif", 12))
+        .draw()
+        .map_err(|e| draw_error(path, e))?;
+    for (i, series) in panel.series.iter().enumerate() {
+        let colour = Palette99::pick(i).to_rgba();
+        let points = series
+            .points
+            .iter()
+            .copied()
+            .filter(|(x, y)| x.is_finite() && y.is_finite());
+        let drawn = chart
+            .draw_series(LineSeries::new(points, colour.stroke_width(2)))
+            .map_err(|e| draw_error(path, e))?;
+        if legend {
+            drawn.label(series.name.clone()).legend(move |(x, y)| {
+                PathElement::new([(x, y), (x + 16, y)], colour.stroke_width(2))
+            });
+        }
+    }
+    if legend {
+        chart
+            .configure_series_labels()
+            .background_style(WHITE.mix(0.8))
+            .border_style(BLACK)
+            .label_font(("sans-serif", 12))
+            .draw()
+            .map_err(|e| draw_error(path, e))?;
+    }
+    Ok(())
+}
+
 /// Stacked panels sharing one x axis, written as a PNG of `width` pixels wide.
 pub fn panels(
     path: &Path,
@@ -141,47 +201,7 @@ pub fn panels(
         .map_err(|e| draw_error(path, e))?;
     let areas = root.split_evenly((panels.len().max(1), 1));
     for (panel, area) in panels.iter().zip(areas) {
-        let ys = panel
-            .series
-            .iter()
-            .flat_map(|s| s.points.iter().map(|p| p.1));
-        let (y0, y1) = finite_range(ys).ok_or_else(no_data)?;
-        let mut chart = ChartBuilder::on(&area)
-            .caption(&panel.title, ("sans-serif", 16))
-            .margin(8)
-            .x_label_area_size(32)
-            .y_label_area_size(64)
-            .build_cartesian_2d(x0..x1, y0..y1)
-            .map_err(|e| draw_error(path, e))?;
-        chart
-            .configure_mesh()
-            .x_desc(x_label)
-            .y_desc(&panel.y_label)
-            .label_style(("sans-serif", 12))
-            .draw()
-            .map_err(|e| draw_error(path, e))?;
-        for (i, series) in panel.series.iter().enumerate() {
-            let colour = Palette99::pick(i).to_rgba();
-            let points = series
-                .points
-                .iter()
-                .copied()
-                .filter(|(x, y)| x.is_finite() && y.is_finite());
-            chart
-                .draw_series(LineSeries::new(points, colour.stroke_width(2)))
-                .map_err(|e| draw_error(path, e))?
-                .label(series.name.clone())
-                .legend(move |(x, y)| {
-                    PathElement::new([(x, y), (x + 16, y)], colour.stroke_width(2))
-                });
-        }
-        chart
-            .configure_series_labels()
-            .background_style(WHITE.mix(0.8))
-            .border_style(BLACK)
-            .label_font(("sans-serif", 12))
-            .draw()
-            .map_err(|e| draw_error(path, e))?;
+        draw_panel(title, &area, panel, (x0, x1), x_label, path, true)?;
     }
     root.present().map_err(|e| draw_error(path, e))
 }

@@ -53,36 +53,7 @@ pub fn panels_with_top_view(
         .iter()
         .zip(left.split_evenly((panels.len().max(1), 1)))
     {
-        let ys = panel
-            .series
-            .iter()
-            .flat_map(|s| s.points.iter().map(|p| p.1));
-        let (v0, v1) = finite_range(ys).ok_or_else(no_data)?;
-        let mut chart = ChartBuilder::on(&area)
-            .caption(&panel.title, ("sans-serif", 16))
-            .margin(8)
-            .x_label_area_size(32)
-            .y_label_area_size(64)
-            .build_cartesian_2d(t0..t1, v0..v1)
-            .map_err(|e| draw_error(path, e))?;
-        chart
-            .configure_mesh()
-            .x_desc(x_label)
-            .y_desc(&panel.y_label)
-            .label_style(("sans-serif", 12))
-            .draw()
-            .map_err(|e| draw_error(path, e))?;
-        for (i, series) in panel.series.iter().enumerate() {
-            let colour = Palette99::pick(i).to_rgba();
-            let points = series
-                .points
-                .iter()
-                .copied()
-                .filter(|(x, y)| x.is_finite() && y.is_finite());
-            chart
-                .draw_series(LineSeries::new(points, colour.stroke_width(2)))
-                .map_err(|e| draw_error(path, e))?;
-        }
+        crate::draw_panel(title, &area, panel, (t0, t1), x_label, path, false)?;
     }
     let mut chart = ChartBuilder::on(&right)
         .caption(&top.title, ("sans-serif", 16))

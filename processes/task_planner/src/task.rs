@@ -329,19 +329,9 @@ pub fn assess(
 /// its layer is nowhere in view, is that colour (high up, close to the camera and in brighter
 /// light, violet reads as pink).
 pub fn reconcile_stack_top(slots: &[Slot], mut scene: Scene, cfg: &PlannerConfig) -> Scene {
-    let s = cfg.block_size_mm;
-    let Some(first) = slots.first() else {
+    let Some((top, layer)) = stack_top(slots, &scene, cfg) else {
         return scene;
     };
-    let near = |b: &Seen| b.distance_xy(first.xy_mm) < 1.15 * s + cfg.tuning.place_tolerance_mm;
-    let Some(top) = (0..scene.blocks.len())
-        .filter(|&i| near(&scene.blocks[i]))
-        .max_by(|&a, &b| scene.blocks[a].top_mm[2].total_cmp(&scene.blocks[b].top_mm[2]))
-    else {
-        return scene;
-    };
-    // Heights are 0 ..= a few hundred mm: the cast cannot truncate.
-    let layer = (scene.blocks[top].top_mm[2] / s).round().max(0.0) as usize;
     let Some(slot) = layer.checked_sub(1).and_then(|k| slots.get(k)) else {
         return scene;
     };
@@ -374,21 +364,9 @@ pub fn slot_tolerance_mm(cfg: &PlannerConfig, layer: u32) -> f64 {
 /// stack location gives the height (seed Eq. 12), and each layer below it counts if the planner
 /// verified it before (`believed`) or its colour is nowhere else in view (a restart).
 fn hidden_layers(slots: &[Slot], scene: &Scene, cfg: &PlannerConfig, believed: usize) -> usize {
-    let s = cfg.block_size_mm;
-    let Some(first) = slots.first() else {
+    let Some((_, layers)) = stack_top(slots, scene, cfg) else {
         return 0;
     };
-    let near = |b: &Seen| b.distance_xy(first.xy_mm) < 1.15 * s + cfg.tuning.place_tolerance_mm;
-    let Some(top) = scene
-        .blocks
-        .iter()
-        .filter(|b| near(b))
-        .max_by(|a, b| a.top_mm[2].total_cmp(&b.top_mm[2]))
-    else {
-        return 0;
-    };
-    // Heights are 0 ..= a few hundred mm: the cast cannot truncate.
-    let layers = (top.top_mm[2] / s).round().max(0.0) as usize;
     let below = layers.saturating_sub(1).min(slots.len());
     (0..below)
         .take_while(|&j| {
@@ -396,9 +374,28 @@ fn hidden_layers(slots: &[Slot], scene: &Scene, cfg: &PlannerConfig, believed: u
                 || !scene
                     .blocks
                     .iter()
-                    .any(|b| b.color == slots[j].color && !near(b))
+                    .any(|b| b.color == slots[j].color && !at_stack(slots, b, cfg))
         })
         .count()
+}
+
+/// Whether `block` stands in the stack's column (the first slot's location).
+fn at_stack(slots: &[Slot], block: &Seen, cfg: &PlannerConfig) -> bool {
+    slots.first().is_some_and(|first| {
+        block.distance_xy(first.xy_mm) < 1.15 * cfg.block_size_mm + cfg.tuning.place_tolerance_mm
+    })
+}
+
+/// The highest block in the stack's column and its layer (seed Eq. 12), if any stands there.
+fn stack_top(slots: &[Slot], scene: &Scene, cfg: &PlannerConfig) -> Option<(usize, usize)> {
+    let top = (0..scene.blocks.len())
+        .filter(|&i| at_stack(slots, &scene.blocks[i], cfg))
+        .max_by(|&a, &b| scene.blocks[a].top_mm[2].total_cmp(&scene.blocks[b].top_mm[2]))?;
+    // Heights are 0 ..= a few hundred mm: the cast cannot truncate.
+    let layer = (scene.blocks[top].top_mm[2] / cfg.block_size_mm)
+        .round()
+        .max(0.0) as usize;
+    Some((top, layer))
 }
 
 /// Whether `block` stands where `dest` wanted it: same colour, centre within `tolerance_mm`,

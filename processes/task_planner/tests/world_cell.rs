@@ -117,10 +117,7 @@ fn run(seed: u64, task: Task, pre_stacked: bool, max_s: f64) -> Outcome {
         let load = world.grip_load();
         for e in world.step(DT_NS as f64 / 1e9, &q, vacuum).unwrap() {
             if matches!(e, world::WorldEvent::Dropped { .. }) {
-                let pose = pcfg.arm.fk(&q);
-                let cup = pose.position_mm();
-                println!("cup rotation {:.3}", pose.rotation);
-
+                let cup = pcfg.arm.fk(&q).position_mm();
                 println!(
                     "load before {load:?}, cup {cup:.1?}, plan {:?}",
                     active

@@ -20,13 +20,7 @@ impl MotionPlanner<'_> {
         };
         let end_q = route.last().map_or(*q0, |w| w.q_rad);
         let plan = Plan::through(&start, &route, &self.cfg.limits, &self.cfg.plan_options)?;
-        if plan.knots().len() > MAX_KNOTS {
-            return Err(MotionError::TooManyKnots {
-                knots: plan.knots().len(),
-                max: MAX_KNOTS,
-            });
-        }
-        Ok(Planned { plan, end_q })
+        planned(plan, end_q)
     }
 
     /// Like [`finish`](Self::finish), with the waypoints in `slow` (a side grip's carry, which
@@ -83,12 +77,17 @@ impl MotionPlanner<'_> {
         }
         let end_q = route.last().map_or(*q0, |w| w.q_rad);
         let plan = Plan::from_knots(&knots, self.cfg.plan_options.scaling)?;
-        if plan.knots().len() > MAX_KNOTS {
-            return Err(MotionError::TooManyKnots {
-                knots: plan.knots().len(),
-                max: MAX_KNOTS,
-            });
-        }
-        Ok(Planned { plan, end_q })
+        planned(plan, end_q)
     }
+}
+
+/// The plan and its end, if it fits one trajectory sample.
+fn planned(plan: Plan, end_q: Joints) -> Result<Planned, MotionError> {
+    if plan.knots().len() > MAX_KNOTS {
+        return Err(MotionError::TooManyKnots {
+            knots: plan.knots().len(),
+            max: MAX_KNOTS,
+        });
+    }
+    Ok(Planned { plan, end_q })
 }

@@ -199,6 +199,7 @@ impl CellConfig {
             pump_dwell_s: f64::from(m.pump_dwell_ms) / 1000.0,
             release_dwell_s: f64::from(m.release_dwell_ms) / 1000.0,
             max_accel_rad_s2: m.max_accel_rad_s2,
+            max_accel_empty_rad_s2: m.max_accel_empty_rad_s2,
         }
     }
 

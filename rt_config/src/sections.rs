@@ -26,8 +26,12 @@ pub struct MotionConfig {
     /// Dwell after the pump stops before moving away, ms; at least `gripper.release_delay_ms`.
     pub release_dwell_ms: u32,
     /// Acceleration bound of every joint the planner keeps, rad/s² (a vacuum grip peels under a
-    /// hard jerk; the cubic's ends are where it accelerates most).
+    /// hard jerk; the cubic's ends are where it accelerates most). It bounds every segment that
+    /// starts with the pump on.
     pub max_accel_rad_s2: f64,
+    /// Acceleration bound of a segment that starts with the pump off (the cup holds nothing),
+    /// rad/s²; at least `max_accel_rad_s2`.
+    pub max_accel_empty_rad_s2: f64,
 }
 
 impl Default for MotionConfig {
@@ -40,6 +44,7 @@ impl Default for MotionConfig {
             pump_dwell_ms: 300,
             release_dwell_ms: 500,
             max_accel_rad_s2: 30.0,
+            max_accel_empty_rad_s2: 30.0,
         }
     }
 }

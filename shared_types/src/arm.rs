@@ -479,12 +479,12 @@ mod tests {
         );
 
         let mut t = plan(&[0, 10]);
-        t.scaling = 3;
+        t.scaling = 4; // 0..=3 are linear, cubic, quintic, pchip
         assert!(matches!(
             t.validate(),
             Err(WireError::InvalidEnum {
                 field: "TrajectoryV1.scaling",
-                value: 3,
+                value: 4,
                 ..
             })
         ));

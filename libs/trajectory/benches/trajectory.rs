@@ -5,7 +5,7 @@
 use std::hint::black_box;
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use trajectory::{JOINTS, Lookahead, Plan, PlanOptions, SpeedLimits, Waypoint};
+use trajectory::{JOINTS, Lookahead, Plan, PlanOptions, SpeedLimits, TimeScaling, Waypoint};
 
 /// A deterministic waypoint inside ±2 rad, the pump toggling every fifth waypoint.
 fn waypoint(i: usize) -> Waypoint {
@@ -46,19 +46,41 @@ fn bench_through(c: &mut Criterion) {
     c.bench_function("Plan::through 5 waypoints", |b| {
         b.iter(|| Plan::through(black_box(&start), black_box(&waypoints), &limits, &options))
     });
+    // The 16 waypoints of the 20-knot plan, timed by each scaling, with the cell's acceleration
+    // bounds: Pchip's timing is iterative, the others' closed-form.
+    let waypoints: Vec<Waypoint> = (1..=16).map(waypoint).collect();
+    for scaling in [TimeScaling::Cubic, TimeScaling::Pchip] {
+        let options = PlanOptions {
+            scaling,
+            max_accel_rad_s2: 30.0,
+            max_accel_empty_rad_s2: 80.0,
+            ..options
+        };
+        let name = format!("Plan::through 16 waypoints {scaling}");
+        c.bench_function(&name, |b| {
+            b.iter(|| Plan::through(black_box(&start), black_box(&waypoints), &limits, &options))
+        });
+    }
 }
 
 fn bench_sample(c: &mut Criterion) {
-    let plan = plan_20_knots();
-    // Walk the whole plan at 1 kHz, as the servo loop does, so every segment is hit.
-    let ticks = (plan.duration_s() * 1000.0) as u32;
-    let mut tick = 0;
-    c.bench_function("Plan::sample 20 knots", |b| {
-        b.iter(|| {
-            tick = (tick + 1) % ticks;
-            plan.sample(black_box(f64::from(tick) * 1e-3))
-        })
-    });
+    let cubic = plan_20_knots();
+    // The same knots blended: the cost of computing the knot velocities on the fly.
+    let pchip = Plan::from_knots(cubic.knots(), TimeScaling::Pchip).unwrap();
+    for (name, plan) in [
+        ("Plan::sample 20 knots", &cubic),
+        ("Plan::sample 20 knots pchip", &pchip),
+    ] {
+        // Walk the whole plan at 1 kHz, as the servo loop does, so every segment is hit.
+        let ticks = (plan.duration_s() * 1000.0) as u32;
+        let mut tick = 0;
+        c.bench_function(name, |b| {
+            b.iter(|| {
+                tick = (tick + 1) % ticks;
+                plan.sample(black_box(f64::from(tick) * 1e-3))
+            })
+        });
+    }
 }
 
 fn bench_command(c: &mut Criterion) {

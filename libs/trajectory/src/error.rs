@@ -88,7 +88,7 @@ pub enum PlanError {
         /// The value found.
         value_s: f64,
     },
-    /// `PlanOptions::max_accel_rad_s2` is NaN, zero or negative.
+    /// `PlanOptions::max_accel_rad_s2` or `max_accel_empty_rad_s2` is NaN, zero or negative.
     #[error("the acceleration bound must be > 0 (infinite: none), got {value_rad_s2} rad/s^2")]
     BadMaxAccel {
         /// The value found.
@@ -131,6 +131,22 @@ pub enum PlanError {
         speed_rad_s: f64,
         /// The joint's limit.
         max_rad_s: f64,
+    },
+    /// A segment accelerates a joint harder than the bound of its pump state at the segment's peak
+    /// ([`Plan::validate_accel`](crate::Plan::validate_accel), or a Pchip plan that
+    /// [`Plan::through`](crate::Plan::through) could not fit within the bound).
+    #[error(
+        "segment {segment} accelerates joint {joint} at {accel_rad_s2} rad/s^2, above its bound {max_rad_s2} rad/s^2"
+    )]
+    AccelLimit {
+        /// Segment index (segment `i` runs from knot `i` to knot `i + 1`).
+        segment: usize,
+        /// Joint index.
+        joint: usize,
+        /// The segment's peak `|d²q/dt²|` for that joint.
+        accel_rad_s2: f64,
+        /// The bound of the segment (by the pump flag of its first knot).
+        max_rad_s2: f64,
     },
 }
 

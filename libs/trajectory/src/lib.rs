@@ -1,11 +1,15 @@
 //! Joint-space trajectories for the Rexarm, and the lookahead sampler that streams them to
 //! Dynamixel servos.
 //!
-//! - [`TimeScaling`]: the shape of a segment, linear (seed Eq. 1-3), cubic (seed Eq. 6-8) or quintic.
+//! - [`TimeScaling`]: the shape of a segment, linear (seed Eq. 1-3), cubic (seed Eq. 6-8), quintic,
+//!   or pchip: blended via-points, a monotone piecewise cubic Hermite that passes through interior
+//!   knots at speed (its knot velocities are a pure function of the knots, zero at the ends, at
+//!   pump switches and where a joint reverses), instead of stopping at every knot.
 //! - [`Plan::through`] times a list of [`Waypoint`]s (joint angles plus the suction pump flag of seed
 //!   Eq. 13-14) so that no joint exceeds its [`SpeedLimits`], optionally holding still where the pump
 //!   switches. [`Plan::knots`] and [`Plan::from_knots`] carry a plan across processes, and
-//!   [`Plan::validate_limits`] checks a received one before it runs.
+//!   [`Plan::validate_limits`] checks a received one before it runs; [`Plan::peak_speed_rad_s`],
+//!   [`Plan::peak_accel_rad_s2`] and [`Plan::validate_accel`] give the exact peaks of each segment.
 //! - [`Plan::sample`] gives position, velocity and pump state at any time.
 //! - [`Lookahead::command`] turns a plan into servo goal positions and moving speeds (seed III-C).
 //!
@@ -37,6 +41,7 @@
 
 mod error;
 mod lookahead;
+mod pchip;
 mod plan;
 mod scaling;
 

@@ -2,15 +2,19 @@
 //!
 //! A [`Plan`] is a list of [`Knot`]s (segment boundaries with explicit times) and one
 //! [`TimeScaling`]. Between knots `k` and `k + 1` every joint follows
-//! `q(t) = q_k + (q_{k+1} - q_k) · s((t - t_k) / (t_{k+1} - t_k))`. The knots are the whole state, so a
-//! plan sent as its knots and rebuilt with [`Plan::from_knots`] samples bit for bit like the original.
+//! `q(t) = q_k + (q_{k+1} - q_k) · s((t - t_k) / (t_{k+1} - t_k))`, plus, for
+//! [`TimeScaling::Pchip`], the Hermite terms of knot velocities computed from the neighbouring knots
+//! (see `crate::pchip`). The knots are the whole state, so a plan sent as its knots and rebuilt with
+//! [`Plan::from_knots`] samples bit for bit like the original.
 
 use crate::error::{PlanError, SpeedLimitError};
+use crate::pchip;
 use crate::scaling::TimeScaling;
 use crate::{JOINTS, Joints};
 
-/// Relative slack allowed by [`Plan::validate_limits`] on a segment's peak speed, for float rounding
-/// in the duration and the division.
+/// Relative slack allowed by [`Plan::validate_limits`] on a segment's peak speed (and by
+/// [`Plan::validate_accel`] on its peak acceleration), for float rounding in the duration and the
+/// division.
 const SPEED_TOLERANCE: f64 = 1e-9;
 
 /// A target of the arm: joint angles and the suction pump state (one row of seed Eq. 13-14).
@@ -111,6 +115,10 @@ pub struct PlanOptions {
     /// `sqrt(peak_accel · |Δq| / a)` for its largest move, so short moves do not jerk (a vacuum
     /// grip peels under a hard jerk). Linear segments have no bound to keep.
     pub max_accel_rad_s2: f64,
+    /// Acceleration bound of a segment that starts with the pump off, rad/s² (> 0; infinite:
+    /// none): the cup holds nothing there, so only the arm's own dynamics limit it. Segments with
+    /// the pump on keep `max_accel_rad_s2`.
+    pub max_accel_empty_rad_s2: f64,
 }
 
 impl Default for PlanOptions {
@@ -122,21 +130,32 @@ impl Default for PlanOptions {
             pump_dwell_s: 0.0,
             release_dwell_s: 0.0,
             max_accel_rad_s2: f64::INFINITY,
+            max_accel_empty_rad_s2: f64::INFINITY,
         }
     }
 }
 
 impl PlanOptions {
+    /// The acceleration bound of a segment that starts with the pump as `pump_on`.
+    #[must_use]
+    pub fn accel_bound_rad_s2(&self, pump_on: bool) -> f64 {
+        if pump_on {
+            self.max_accel_rad_s2
+        } else {
+            self.max_accel_empty_rad_s2
+        }
+    }
+
     fn validate(&self) -> Result<(), PlanError> {
         if !(self.min_segment_s.is_finite() && self.min_segment_s > 0.0) {
             return Err(PlanError::BadMinSegment {
                 value_s: self.min_segment_s,
             });
         }
-        if self.max_accel_rad_s2.is_nan() || self.max_accel_rad_s2 <= 0.0 {
-            return Err(PlanError::BadMaxAccel {
-                value_rad_s2: self.max_accel_rad_s2,
-            });
+        for value_rad_s2 in [self.max_accel_rad_s2, self.max_accel_empty_rad_s2] {
+            if value_rad_s2.is_nan() || value_rad_s2 <= 0.0 {
+                return Err(PlanError::BadMaxAccel { value_rad_s2 });
+            }
         }
         for value_s in [self.pump_dwell_s, self.release_dwell_s] {
             if !(value_s.is_finite() && value_s >= 0.0) {
@@ -168,12 +187,24 @@ impl Plan {
     /// previous one, and `options.pump_dwell_s > 0`, a zero-motion segment holds the arm there after
     /// the flag has switched.
     ///
+    /// With [`TimeScaling::Pchip`] the knots are the same but the arm blends through them, and the
+    /// segments are timed together (a segment's duration changes its neighbours' knot velocities):
+    /// each starts at `max(max_i |Δq_i| / max_rad_s_i, min_segment_s)`, a lower bound, and is
+    /// stretched, in rounds, by its worst ratio `max(peak speed / limit, sqrt(peak |accel| / bound))`
+    /// (exact peaks, see [`peak_speed_rad_s`](Self::peak_speed_rad_s) and
+    /// [`peak_accel_rad_s2`](Self::peak_accel_rad_s2); the bound is
+    /// [`PlanOptions::accel_bound_rad_s2`] of the segment's first knot) until no segment exceeds
+    /// either; if 50 rounds do not settle it, every moving segment is scaled by the worst ratio
+    /// (which divides every velocity by it and every acceleration by its square). Zero-motion
+    /// segments (dwells, repeated waypoints) keep their duration. The result is deterministic and
+    /// always within the limits and the bounds.
+    ///
     /// # Errors
     ///
     /// [`PlanError::NoWaypoints`] for an empty `waypoints`; [`PlanError::NonFiniteStart`] or
     /// [`PlanError::NonFiniteWaypoint`] for a NaN or infinite angle; [`PlanError::BadSpeedLimit`],
-    /// [`PlanError::BadMinSegment`] or [`PlanError::BadPumpDwell`] for bad limits or options;
-    /// [`PlanError::NonFiniteTime`] if the plan's duration overflows.
+    /// [`PlanError::BadMinSegment`], [`PlanError::BadPumpDwell`] or [`PlanError::BadMaxAccel`] for
+    /// bad limits or options; [`PlanError::NonFiniteTime`] if the plan's duration overflows.
     ///
     /// ```
     /// use trajectory::{Plan, PlanOptions, SpeedLimits, Waypoint};
@@ -204,6 +235,7 @@ impl Plan {
         if waypoints.is_empty() {
             return Err(PlanError::NoWaypoints);
         }
+        let pchip = options.scaling == TimeScaling::Pchip;
         let peak = options.scaling.peak_rate();
         let mut last = Knot {
             t_s: 0.0,
@@ -212,6 +244,8 @@ impl Plan {
         };
         let mut knots = Vec::with_capacity(1 + 2 * waypoints.len());
         knots.push(last);
+        // The intended duration of each segment (the knot times round them up).
+        let mut durations_s = Vec::with_capacity(2 * waypoints.len());
         for (index, waypoint) in waypoints.iter().enumerate() {
             if let Some((joint, value)) = first_non_finite(&waypoint.q_rad) {
                 return Err(PlanError::NonFiniteWaypoint {
@@ -220,9 +254,19 @@ impl Plan {
                     value,
                 });
             }
-            let move_s = move_duration_s(&last.q_rad, &waypoint.q_rad, limits, peak)
-                .max(accel_duration_s(&last.q_rad, &waypoint.q_rad, options))
-                .max(options.min_segment_s);
+            let move_s = if pchip {
+                // The mean speed of a segment is at most its peak: a lower bound, that
+                // `pchip::timing::fit` then stretches.
+                move_duration_s(&last.q_rad, &waypoint.q_rad, limits, 1.0)
+            } else {
+                move_duration_s(&last.q_rad, &waypoint.q_rad, limits, peak).max(accel_duration_s(
+                    &last.q_rad,
+                    &waypoint.q_rad,
+                    options.scaling,
+                    options.accel_bound_rad_s2(last.pump_on),
+                ))
+            }
+            .max(options.min_segment_s);
             let pump_changes = waypoint.pump_on != last.pump_on;
             last = Knot {
                 t_s: advance(last.t_s, move_s),
@@ -230,15 +274,21 @@ impl Plan {
                 pump_on: waypoint.pump_on,
             };
             knots.push(last);
+            durations_s.push(move_s);
             let dwell_s = if waypoint.pump_on {
                 options.pump_dwell_s
             } else {
                 options.release_dwell_s
             };
             if pump_changes && dwell_s > 0.0 {
-                last.t_s = advance(last.t_s, dwell_s.max(options.min_segment_s));
+                let hold_s = dwell_s.max(options.min_segment_s);
+                last.t_s = advance(last.t_s, hold_s);
                 knots.push(last);
+                durations_s.push(hold_s);
             }
+        }
+        if pchip {
+            pchip::timing::fit(&mut knots, &mut durations_s, limits, options)?;
         }
         Self::from_vec(knots, options.scaling)
     }
@@ -345,7 +395,9 @@ impl Plan {
     /// time it evaluates the segment that starts there (which matters only for the velocity of
     /// [`TimeScaling::Linear`]). A NaN time samples the first knot.
     ///
-    /// Cost: a binary search over the knots and a few flops per joint; no allocation.
+    /// Cost: a binary search over the knots and a few flops per joint; no allocation. Pchip also
+    /// computes the two knot velocities of the segment from knots `k - 1 ..= k + 2` (a division
+    /// per joint and knot).
     ///
     /// ```
     /// use trajectory::{Knot, Plan, TimeScaling};
@@ -371,11 +423,22 @@ impl Plan {
         }
         let from = &self.knots[next - 1];
         match self.knots.get(next) {
-            Some(to) => self.interpolate(from, to, t_s),
+            Some(to) => {
+                let mut sample = self.interpolate(from, to, t_s);
+                if self.scaling == TimeScaling::Pchip {
+                    let d0_rad_s = pchip::knot_velocity(&self.knots, next - 1);
+                    let d1_rad_s = pchip::knot_velocity(&self.knots, next);
+                    let duration_s = to.t_s - from.t_s;
+                    let tau = (t_s - from.t_s) / duration_s;
+                    pchip::add_blend(&mut sample, &d0_rad_s, &d1_rad_s, tau, duration_s);
+                }
+                sample
+            }
             None => at_rest(from),
         }
     }
 
+    /// The segment from `from` to `to` at `t_s` with the scaling's own shape.
     fn interpolate(&self, from: &Knot, to: &Knot, t_s: f64) -> Sample {
         let duration_s = to.t_s - from.t_s;
         let (s, rate) = self.scaling.eval((t_s - from.t_s) / duration_s);
@@ -423,7 +486,9 @@ impl Plan {
     /// no segment's peak joint speed above `limits` (with a relative slack of 1e-9 for rounding).
     ///
     /// Checking the knots is enough for the joint range because every scaling is monotonic: a joint
-    /// stays between the two ends of each segment.
+    /// stays between the two ends of each segment (Pchip included, see [`TimeScaling::Pchip`]). The
+    /// peak speed is exact for every scaling ([`peak_speed_rad_s`](Self::peak_speed_rad_s)).
+    /// Allocation-free.
     ///
     /// # Errors
     ///
@@ -478,24 +543,9 @@ impl Plan {
                 }
             }
         }
-        let peak = self.scaling.peak_rate();
-        for (segment, pair) in self.knots.windows(2).enumerate() {
-            let duration_s = pair[1].t_s - pair[0].t_s;
-            for joint in 0..JOINTS {
-                let speed_rad_s =
-                    peak * (pair[1].q_rad[joint] - pair[0].q_rad[joint]).abs() / duration_s;
-                let max_rad_s = limits.max_rad_s[joint];
-                if speed_rad_s > max_rad_s * (1.0 + SPEED_TOLERANCE) {
-                    return Err(PlanError::SpeedLimit {
-                        segment,
-                        joint,
-                        speed_rad_s,
-                        max_rad_s,
-                    });
-                }
-            }
-        }
-        Ok(())
+        self.for_each_segment(|segment, speed_rad_s, _, _| {
+            check_speed(segment, speed_rad_s, limits)
+        })
     }
 }
 
@@ -526,12 +576,12 @@ fn move_duration_s(from: &Joints, to: &Joints, limits: &SpeedLimits, peak: f64) 
 }
 
 /// The shortest segment from `from` to `to` that keeps every joint within
-/// `options.max_accel_rad_s2` (0 when the scaling or the bound sets none).
-fn accel_duration_s(from: &Joints, to: &Joints, options: &PlanOptions) -> f64 {
-    let Some(peak) = options.scaling.peak_accel() else {
+/// `bound_rad_s2` (0 when the scaling or the bound sets none).
+fn accel_duration_s(from: &Joints, to: &Joints, scaling: TimeScaling, bound_rad_s2: f64) -> f64 {
+    let Some(peak) = scaling.peak_accel() else {
         return 0.0;
     };
-    if !options.max_accel_rad_s2.is_finite() {
+    if !bound_rad_s2.is_finite() {
         return 0.0;
     }
     let largest = from
@@ -539,13 +589,13 @@ fn accel_duration_s(from: &Joints, to: &Joints, options: &PlanOptions) -> f64 {
         .zip(to)
         .map(|(a, b)| (b - a).abs())
         .fold(0.0, f64::max);
-    (peak * largest / options.max_accel_rad_s2).sqrt()
+    (peak * largest / bound_rad_s2).sqrt()
 }
 
 /// `t_s + duration_s`, rounded up if needed so that the segment the sampler sees, `end - t_s`, is
 /// never shorter than `duration_s`: rounding the sum down would make the segment a hair faster than
 /// the speed limit it was sized for.
-fn advance(t_s: f64, duration_s: f64) -> f64 {
+pub(crate) fn advance(t_s: f64, duration_s: f64) -> f64 {
     let mut end_s = t_s + duration_s;
     // At most a step or two; the comparison is false for non-finite values, which the knot
     // validation then reports.
@@ -579,6 +629,9 @@ fn validate_knots(knots: &[Knot]) -> Result<(), PlanError> {
     }
     Ok(())
 }
+
+mod peaks;
+pub(crate) use peaks::{check_accel, check_speed};
 
 #[cfg(test)]
 mod tests;

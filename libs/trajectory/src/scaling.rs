@@ -4,6 +4,13 @@
 //! so `dq/dt = Δq · s'(τ) / T`. Every scaling here runs from `s(0) = 0` to `s(1) = 1` and is monotonic,
 //! so a joint never leaves the interval between the segment's two end points, and its speed peaks at
 //! `peak_rate() · |Δq| / T`.
+//!
+//! [`TimeScaling::Pchip`] is the exception to "one shape per segment": its segments blend through
+//! the knots with velocities computed from the neighbouring knots (see `crate::pchip`), so
+//! [`TimeScaling::eval`] can only give the shape of a Pchip segment between two stops, and
+//! [`TimeScaling::peak_rate`] and [`TimeScaling::peak_accel`] give bounds valid for every Pchip
+//! segment. The exact per-segment figures are [`Plan::peak_speed_rad_s`](crate::Plan::peak_speed_rad_s)
+//! and [`Plan::peak_accel_rad_s2`](crate::Plan::peak_accel_rad_s2).
 
 use thiserror::Error;
 
@@ -12,7 +19,7 @@ use thiserror::Error;
 /// The discriminants are fixed so that the scaling can travel in a wire message as a `u8`
 /// (see [`TimeScaling::try_from`]).
 ///
-/// In configuration files it is written `"linear"`, `"cubic"` or `"quintic"`.
+/// In configuration files it is written `"linear"`, `"cubic"`, `"quintic"` or `"pchip"`.
 #[derive(
     Debug, Clone, Copy, PartialEq, Eq, Hash, Default, serde::Serialize, serde::Deserialize,
 )]
@@ -37,12 +44,51 @@ pub enum TimeScaling {
     /// In real time `a3 = 10Δq / T³`, `a4 = -15Δq / T⁴`, `a5 = 6Δq / T⁵`. The speed peaks at
     /// mid-segment at `1.875 · Δq / T`.
     Quintic = 2,
+    /// Blended via-points: a piecewise cubic Hermite per joint that passes *through* interior knots
+    /// with a non-zero velocity instead of stopping at each of them.
+    ///
+    /// Segment `k` (knots `k` to `k + 1`, duration `h_k`, secant `δ_k = (q_{k+1} - q_k) / h_k` per
+    /// joint) is the cubic with the knot positions at both ends and the knot velocities `d_k`,
+    /// `d_{k+1}` there:
+    /// `q(t) = q_k + Δq · (3τ² - 2τ³) + h_k · (d_k · τ(1 - τ)² - d_{k+1} · τ²(1 - τ))`, `τ = (t - t_k) / h_k`.
+    ///
+    /// The knot velocities are a pure function of the knots (times, angles, pump flags), so the
+    /// wire form of a plan, its knots and this code, still describes it completely. Per joint:
+    /// - `d = 0` at the first and the last knot;
+    /// - `d = 0` at a knot whose `pump_on` differs from the previous knot's: the pump switches
+    ///   there, so the arm is still;
+    /// - otherwise the monotone PCHIP slope of Fritsch–Carlson in the form of Fritsch–Butland, as
+    ///   SciPy's `PchipInterpolator` computes it inside the data: with the secants `δ_{k-1}`, `δ_k`
+    ///   and the durations `h_{k-1}`, `h_k` of the two segments around knot `k`, `d_k = 0` unless
+    ///   both secants are non-zero with the same sign, and then
+    ///   `d_k = (w1 + w2) / (w1 / δ_{k-1} + w2 / δ_k)` with `w1 = 2h_k + h_{k-1}`,
+    ///   `w2 = h_k + 2h_{k-1}` (evaluated as `(w1 + w2) Δq_{k-1} Δq_k / (w1 h_{k-1} Δq_k + w2 h_k Δq_{k-1})`;
+    ///   a result that overflows to a non-finite number is taken as 0).
+    ///
+    /// Consequences: `d = 0` wherever a neighbouring segment does not move that joint (so a pump
+    /// dwell, a zero-motion segment, stops the arm at both its ends) and where the joint reverses;
+    /// the weighted harmonic mean keeps `0 ≤ d_k / δ ≤ 3` for both neighbouring secants, which is
+    /// inside the Fritsch–Carlson region, so each joint is monotone on each segment and never leaves
+    /// the interval between the segment's end knots (checking the knots for joint limits stays
+    /// enough); the velocity is continuous at every knot; and a plan whose knot velocities are all
+    /// zero samples exactly (bit for bit) like [`Cubic`](Self::Cubic).
+    ///
+    /// The speed of a segment peaks at up to `3 · |Δq| / T`, its acceleration at up to
+    /// `12 · |Δq| / T²`; the exact figures depend on the neighbours
+    /// ([`Plan::peak_speed_rad_s`](crate::Plan::peak_speed_rad_s),
+    /// [`Plan::peak_accel_rad_s2`](crate::Plan::peak_accel_rad_s2)), and
+    /// [`Plan::through`](crate::Plan::through) times the segments with them.
+    Pchip = 3,
 }
 
 impl TimeScaling {
     /// Evaluates the scaling at normalised time `tau`, returning `(s, ds/dτ)`.
     ///
     /// `tau` is clamped to `[0, 1]`, so the result is always a point of the segment.
+    ///
+    /// For [`Pchip`](Self::Pchip) this is the shape of a segment between two stops (both knot
+    /// velocities zero), the cubic `3τ² - 2τ³`: a blended segment adds a velocity term that only
+    /// the plan knows ([`Plan::sample`](crate::Plan::sample) evaluates it).
     ///
     /// ```
     /// use trajectory::TimeScaling;
@@ -59,7 +105,7 @@ impl TimeScaling {
         match self {
             Self::Linear => (tau, 1.0),
             // 3τ² - 2τ³ and 6τ(1 - τ), in forms that are exact at both ends.
-            Self::Cubic => (tau * tau * (3.0 - 2.0 * tau), 6.0 * tau * rest),
+            Self::Cubic | Self::Pchip => (tau * tau * (3.0 - 2.0 * tau), 6.0 * tau * rest),
             // 10τ³ - 15τ⁴ + 6τ⁵ and 30τ²(1 - τ)².
             Self::Quintic => (
                 tau * tau * tau * (10.0 + tau * (-15.0 + 6.0 * tau)),
@@ -68,10 +114,14 @@ impl TimeScaling {
         }
     }
 
-    /// The maximum of `ds/dτ` over `[0, 1]`: 1 for linear, 1.5 for cubic, 1.875 for quintic.
+    /// The maximum of `ds/dτ` over `[0, 1]`: 1 for linear, 1.5 for cubic, 1.875 for quintic; for
+    /// Pchip the bound 3 that holds for every segment whatever its knot velocities (approached
+    /// when a knot velocity is three times the segment's secant), not the 1.5 of the shape that
+    /// [`eval`](Self::eval) gives.
     ///
     /// A segment that moves a joint by `Δq` in `T` seconds drives it at most at
-    /// `peak_rate() · |Δq| / T`; the planner sizes `T` from it.
+    /// `peak_rate() · |Δq| / T`; the planner sizes `T` from it for every scaling but Pchip, whose
+    /// exact peak is [`Plan::peak_speed_rad_s`](crate::Plan::peak_speed_rad_s).
     ///
     /// ```
     /// use trajectory::TimeScaling;
@@ -84,13 +134,16 @@ impl TimeScaling {
             Self::Linear => 1.0,
             Self::Cubic => 1.5,
             Self::Quintic => 1.875,
+            Self::Pchip => 3.0,
         }
     }
 }
 
 impl TimeScaling {
     /// The maximum of `|d²s/dτ²|` over `[0, 1]`: 6 for cubic (at both ends), `10/√3` for quintic
-    /// (at `τ = 1/2 ± √3/6`), and `None` for linear, whose velocity jumps at the knots.
+    /// (at `τ = 1/2 ± √3/6`), and `None` for linear, whose velocity jumps at the knots; for Pchip
+    /// the bound 12 that holds for every segment whatever its knot velocities (the exact figure is
+    /// [`Plan::peak_accel_rad_s2`](crate::Plan::peak_accel_rad_s2)).
     ///
     /// A segment that moves a joint by `Δq` in `T` seconds accelerates it at most at
     /// `peak_accel() · |Δq| / T²`.
@@ -107,13 +160,16 @@ impl TimeScaling {
             Self::Linear => None,
             Self::Cubic => Some(6.0),
             Self::Quintic => Some(10.0 / 3f64.sqrt()),
+            Self::Pchip => Some(12.0),
         }
     }
 }
 
 /// A `u8` that names no [`TimeScaling`] (a corrupt or newer wire message).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Error)]
-#[error("unknown time scaling code {value} (expected 0 = linear, 1 = cubic, 2 = quintic)")]
+#[error(
+    "unknown time scaling code {value} (expected 0 = linear, 1 = cubic, 2 = quintic, 3 = pchip)"
+)]
 pub struct UnknownTimeScaling {
     /// The code received.
     pub value: u8,
@@ -121,7 +177,7 @@ pub struct UnknownTimeScaling {
 
 impl TimeScaling {
     /// Every scaling, in code order.
-    pub const ALL: [TimeScaling; 3] = [Self::Linear, Self::Cubic, Self::Quintic];
+    pub const ALL: [TimeScaling; 4] = [Self::Linear, Self::Cubic, Self::Quintic, Self::Pchip];
 
     /// The name used in configuration files and on the command line.
     pub const fn name(self) -> &'static str {
@@ -129,6 +185,7 @@ impl TimeScaling {
             Self::Linear => "linear",
             Self::Cubic => "cubic",
             Self::Quintic => "quintic",
+            Self::Pchip => "pchip",
         }
     }
 }
@@ -142,7 +199,7 @@ impl core::fmt::Display for TimeScaling {
 impl core::str::FromStr for TimeScaling {
     type Err = String;
 
-    /// Parses `linear`, `cubic` or `quintic`.
+    /// Parses `linear`, `cubic`, `quintic` or `pchip`.
     ///
     /// ```
     /// use trajectory::TimeScaling;
@@ -155,7 +212,7 @@ impl core::str::FromStr for TimeScaling {
             .into_iter()
             .find(|scaling| scaling.name() == s)
             .ok_or_else(|| {
-                format!("unknown time scaling '{s}' (expected linear, cubic or quintic)")
+                format!("unknown time scaling '{s}' (expected linear, cubic, quintic or pchip)")
             })
     }
 }
@@ -176,6 +233,7 @@ impl TryFrom<u8> for TimeScaling {
             0 => Ok(Self::Linear),
             1 => Ok(Self::Cubic),
             2 => Ok(Self::Quintic),
+            3 => Ok(Self::Pchip),
             _ => Err(UnknownTimeScaling { value }),
         }
     }
@@ -186,6 +244,7 @@ mod tests {
     use super::*;
     use approx::assert_relative_eq;
 
+    /// The scalings whose `eval` is the whole segment (Pchip's is the stop-to-stop shape).
     const ALL: [TimeScaling; 3] = [
         TimeScaling::Linear,
         TimeScaling::Cubic,
@@ -261,12 +320,44 @@ mod tests {
 
     #[test]
     fn wire_codes_round_trip() {
-        for scaling in ALL {
+        for (code, scaling) in TimeScaling::ALL.into_iter().enumerate() {
+            assert_eq!(scaling as usize, code);
             assert_eq!(TimeScaling::try_from(scaling as u8), Ok(scaling));
         }
-        assert_eq!(
-            TimeScaling::try_from(3),
-            Err(UnknownTimeScaling { value: 3 })
-        );
+        assert_eq!(TimeScaling::try_from(3), Ok(TimeScaling::Pchip));
+        let error = TimeScaling::try_from(4);
+        assert_eq!(error, Err(UnknownTimeScaling { value: 4 }));
+        let message = UnknownTimeScaling { value: 4 }.to_string();
+        assert!(message.contains("3 = pchip"), "{message}");
+    }
+
+    #[test]
+    fn names_round_trip_through_from_str_display_and_serde() {
+        use serde::Deserialize;
+        use serde::de::value::{Error, StrDeserializer};
+        let names: Vec<&str> = TimeScaling::ALL.iter().map(|s| s.name()).collect();
+        assert_eq!(names, ["linear", "cubic", "quintic", "pchip"]);
+        for scaling in TimeScaling::ALL {
+            assert_eq!(scaling.name().parse::<TimeScaling>(), Ok(scaling));
+            assert_eq!(scaling.to_string(), scaling.name());
+            let parsed = TimeScaling::deserialize(StrDeserializer::<Error>::new(scaling.name()));
+            assert_eq!(parsed, Ok(scaling));
+        }
+        let error = "spline".parse::<TimeScaling>().expect_err("unknown name");
+        assert!(error.contains("pchip"), "{error}");
+    }
+
+    #[test]
+    fn pchip_alone_is_the_cubic_shape_with_bounds_for_blended_segments() {
+        for i in 0..=100 {
+            let tau = f64::from(i) / 100.0;
+            let (cubic, pchip) = (TimeScaling::Cubic.eval(tau), TimeScaling::Pchip.eval(tau));
+            assert_eq!(cubic.0.to_bits(), pchip.0.to_bits());
+            assert_eq!(cubic.1.to_bits(), pchip.1.to_bits());
+        }
+        // Bounds over every blended segment: at least the isolated shape's own maxima.
+        assert_eq!(TimeScaling::Pchip.peak_rate(), 3.0);
+        assert_eq!(TimeScaling::Pchip.peak_accel(), Some(12.0));
+        assert!(TimeScaling::Pchip.peak_rate() >= TimeScaling::Cubic.peak_rate());
     }
 }

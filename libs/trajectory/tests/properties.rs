@@ -1,4 +1,5 @@
-//! Property tests: random waypoint lists inside ±2.5 rad and random limits in [0.5, 6] rad/s.
+//! Property tests: random waypoint lists inside ±2.5 rad, random limits in [0.5, 6] rad/s and,
+//! half the time, random acceleration bounds in [2, 100] rad/s², for every scaling.
 //!
 //! The runner is seeded so that every run explores the same cases.
 
@@ -35,8 +36,13 @@ fn scaling() -> impl Strategy<Value = TimeScaling> {
     prop_oneof![
         Just(TimeScaling::Linear),
         Just(TimeScaling::Cubic),
-        Just(TimeScaling::Quintic)
+        Just(TimeScaling::Quintic),
+        Just(TimeScaling::Pchip)
     ]
+}
+
+fn accel_bound() -> impl Strategy<Value = f64> {
+    prop_oneof![Just(f64::INFINITY), 2.0..=100.0]
 }
 
 /// A plan with its inputs.
@@ -45,21 +51,41 @@ struct Case {
     start: Waypoint,
     waypoints: Vec<Waypoint>,
     limits: SpeedLimits,
+    options: PlanOptions,
     plan: Plan,
 }
 
 fn case() -> impl Strategy<Value = Case> {
-    let options = (scaling(), 0.01..=0.2, prop_oneof![Just(0.0), 0.0..=0.5]).prop_map(
-        |(scaling, min_segment_s, pump_dwell_s)| PlanOptions {
-            scaling,
-            min_segment_s,
-            pump_dwell_s,
-            release_dwell_s: pump_dwell_s * 1.5,
-            max_accel_rad_s2: f64::INFINITY,
-        },
-    );
+    case_of(scaling())
+}
+
+/// Cases planned with [`TimeScaling::Pchip`] only.
+fn pchip_case() -> impl Strategy<Value = Case> {
+    case_of(Just(TimeScaling::Pchip))
+}
+
+fn case_of(scaling: impl Strategy<Value = TimeScaling>) -> impl Strategy<Value = Case> {
+    let options = (
+        scaling,
+        0.01..=0.2,
+        prop_oneof![Just(0.0), 0.0..=0.5],
+        accel_bound(),
+        accel_bound(),
+    )
+        .prop_map(
+            |(scaling, min_segment_s, pump_dwell_s, max_accel_rad_s2, max_accel_empty_rad_s2)| {
+                PlanOptions {
+                    scaling,
+                    min_segment_s,
+                    pump_dwell_s,
+                    release_dwell_s: pump_dwell_s * 1.5,
+                    max_accel_rad_s2,
+                    max_accel_empty_rad_s2,
+                }
+            },
+        );
     // Repeating a waypoint now and then exercises zero-motion segments.
-    let waypoints = proptest::collection::vec((waypoint(), proptest::bool::weighted(0.1)), 1..=5)
+    let waypoints = proptest::collection::vec((waypoint(), proptest::bool::weighted(0.1)), 1..=8)
         .prop_map(|list| {
             let mut out: Vec<Waypoint> = Vec::with_capacity(list.len());
             for (waypoint, repeat) in list {
@@ -78,6 +104,7 @@ fn case() -> impl Strategy<Value = Case> {
                 start,
                 waypoints,
                 limits,
+                options,
                 plan,
             }
         },
@@ -177,6 +204,104 @@ proptest! {
                     (min_rad_s[joint]..=max_rad_s[joint]).contains(&speed),
                     "t {t_s} joint {joint}: speed {speed} outside [{}, {}]", min_rad_s[joint], max_rad_s[joint]
                 );
+            }
+        }
+    }
+
+    #[test]
+    fn pchip_plans_keep_the_speed_limits_and_round_trip(case in pchip_case()) {
+        let plan = &case.plan;
+        prop_assert_eq!(plan.validate_limits(&case.limits, &[-2.5; JOINTS], &[2.5; JOINTS]), Ok(()));
+        prop_assert_eq!(plan.validate_accel(&case.options), Ok(()));
+        let rebuilt = Plan::from_knots(plan.knots(), plan.scaling()).unwrap();
+        for t_s in times(plan).step_by(3) {
+            let (a, b) = (plan.sample(t_s), rebuilt.sample(t_s));
+            prop_assert_eq!(a.q_rad.map(f64::to_bits), b.q_rad.map(f64::to_bits));
+            prop_assert_eq!(a.qd_rad_s.map(f64::to_bits), b.qd_rad_s.map(f64::to_bits));
+            for joint in 0..JOINTS {
+                prop_assert!(within(a.qd_rad_s[joint].abs(), case.limits.max_rad_s[joint]));
+            }
+        }
+    }
+
+    #[test]
+    fn accelerations_stay_within_the_bounds(case in case()) {
+        let (plan, options) = (&case.plan, &case.options);
+        prop_assume!(plan.scaling() != TimeScaling::Linear);
+        prop_assert_eq!(plan.validate_accel(options), Ok(()));
+        // Finite differences of the sampled velocity inside each segment: the mean acceleration over
+        // each step, never above the segment's peak.
+        for (segment, pair) in plan.knots().windows(2).enumerate() {
+            let bound = options.accel_bound_rad_s2(pair[0].pump_on);
+            let peak = plan.peak_accel_rad_s2(segment).unwrap();
+            let mut t_s = pair[0].t_s;
+            let mut previous = plan.sample(t_s).qd_rad_s;
+            while t_s + STEP_S < pair[1].t_s {
+                t_s += STEP_S;
+                let qd = plan.sample(t_s).qd_rad_s;
+                for joint in 0..JOINTS {
+                    let accel = ((qd[joint] - previous[joint]) / STEP_S).abs();
+                    let slack = 1e-6 * peak[joint] + 1e-9;
+                    prop_assert!(accel <= peak[joint] + slack, "segment {segment} joint {joint}: {accel} > peak {}", peak[joint]);
+                    prop_assert!(accel <= bound * (1.0 + 1e-6), "segment {segment} joint {joint}: {accel} > bound {bound}");
+                }
+                previous = qd;
+            }
+        }
+    }
+
+    #[test]
+    fn pchip_knot_velocities_follow_the_definition(case in pchip_case()) {
+        let plan = &case.plan;
+        let knots = plan.knots();
+        let last = knots.len() - 1;
+        prop_assert_eq!(plan.knot_velocity_rad_s(0), Some([0.0; JOINTS]));
+        prop_assert_eq!(plan.knot_velocity_rad_s(last), Some([0.0; JOINTS]));
+        for k in 1..last {
+            let d = plan.knot_velocity_rad_s(k).unwrap();
+            if knots[k].pump_on != knots[k - 1].pump_on {
+                prop_assert_eq!(d, [0.0; JOINTS], "pump switch at knot {}", k);
+                continue;
+            }
+            for (joint, &velocity) in d.iter().enumerate() {
+                let before = (knots[k].q_rad[joint] - knots[k - 1].q_rad[joint]) / (knots[k].t_s - knots[k - 1].t_s);
+                let after = (knots[k + 1].q_rad[joint] - knots[k].q_rad[joint]) / (knots[k + 1].t_s - knots[k].t_s);
+                if (before > 0.0 && after > 0.0) || (before < 0.0 && after < 0.0) {
+                    // Same sign as both secants, at most three times the smaller one.
+                    prop_assert!(velocity * before > 0.0, "knot {k} joint {joint}");
+                    prop_assert!(velocity.abs() <= 3.0 * before.abs().min(after.abs()) * (1.0 + 1e-12));
+                } else {
+                    prop_assert_eq!(velocity, 0.0, "knot {} joint {} reverses or rests", k, joint);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn pchip_velocity_is_continuous_and_joints_monotone(case in pchip_case()) {
+        let plan = &case.plan;
+        let knots = plan.knots();
+        for (k, knot) in knots.iter().enumerate().skip(1) {
+            let epsilon_s = 1e-9 * knot.t_s.max(1.0);
+            let before = plan.sample(knot.t_s - epsilon_s).qd_rad_s;
+            let d = plan.knot_velocity_rad_s(k).unwrap();
+            let accel = plan.peak_accel_rad_s2(k - 1).unwrap();
+            for joint in 0..JOINTS {
+                let gap = (before[joint] - d[joint]).abs();
+                prop_assert!(gap <= 2.0 * accel[joint] * epsilon_s + 1e-9, "knot {k} joint {joint}: {gap}");
+            }
+        }
+        for pair in knots.windows(2) {
+            let mut previous = pair[0].q_rad;
+            for i in 1..=200 {
+                let t_s = pair[0].t_s + (pair[1].t_s - pair[0].t_s) * f64::from(i) / 200.0;
+                let q = plan.sample(t_s).q_rad;
+                for joint in 0..JOINTS {
+                    let (a, b) = (pair[0].q_rad[joint], pair[1].q_rad[joint]);
+                    prop_assert!(q[joint] >= a.min(b) - 1e-12 && q[joint] <= a.max(b) + 1e-12);
+                    prop_assert!((q[joint] - previous[joint]) * (b - a) >= -1e-24, "joint {joint} turns back at {t_s}");
+                }
+                previous = q;
             }
         }
     }

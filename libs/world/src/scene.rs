@@ -14,6 +14,14 @@ use crate::error::WorldError;
 /// A block is reachable if the cup also reaches this far above its top face, straight down (a
 /// grasp needs a vertical approach), mm.
 const APPROACH_MM: f64 = 25.0;
+/// ... with the cup pressed this far into the top face (the planner presses in to seal), mm.
+const REACH_PRESS_MM: f64 = 1.0;
+/// ... and also this much nearer the base axis and further out, mm.
+const REACH_MARGIN_MM: f64 = 3.0;
+/// The elbow stays this far off a column it reaches down to (the link's radius and a margin), mm.
+const ELBOW_CLEARANCE_MM: f64 = 30.0;
+/// Index of the elbow joint's origin in the arm's upright frames.
+const ELBOW_FRAME: usize = 2;
 
 /// One block of a scene, resting upright (only its yaw is free).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -258,6 +266,22 @@ impl Scene {
     }
 }
 
+/// Whether some IK solution of the grasp pose `at` (within the joint limits) keeps the elbow off
+/// the column it grips, whose top face is at `top_z_mm` over `xy`: near the base only a folded,
+/// elbow-down arm reaches a high top, and its elbow then sinks into the column.
+fn clear_grasp(config: &WorldConfig, at: &kinematics::Se3, xy: [f64; 2], top_z_mm: f64) -> bool {
+    let Ok(solutions) = ik::solve(&config.arm, at, &config.start_joints_rad) else {
+        return false;
+    };
+    let reach_mm = ELBOW_CLEARANCE_MM + config.block_size_mm * std::f64::consts::FRAC_1_SQRT_2;
+    solutions.iter().any(|s| {
+        let frames = config.arm.fk_frames(kinematics::FrameSet::Upright, &s.q_rad);
+        let elbow = frames.frames[ELBOW_FRAME].translation_mm;
+        let beside = (elbow.x - xy[0]).hypot(elbow.y - xy[1]) >= reach_mm;
+        beside || elbow.z >= top_z_mm + ELBOW_CLEARANCE_MM
+    })
+}
+
 /// Whether a site of `height` blocks at `c`, `yaw` is free and reachable.
 fn site_free(
     c: [f64; 2],
@@ -288,18 +312,28 @@ fn site_free(
         return false;
     }
     if options.top_down_reachable {
+        let r = c[0].hypot(c[1]);
         for layer in 0..height {
-            let top = [c[0], c[1], (layer as f64 + 1.0) * size];
-            let above = [c[0], c[1], top[2] + APPROACH_MM];
-            // The top face and the approach above it, at the same quarter turn.
-            let reachable = grasp::top_down_quarter_turns(top, yaw)
-                .iter()
-                .zip(grasp::top_down_quarter_turns(above, yaw).iter())
-                .any(|(at, over)| {
-                    ik::solve(&config.arm, at, &config.start_joints_rad).is_ok()
-                        && ik::solve(&config.arm, over, &config.start_joints_rad).is_ok()
-                });
-            if !reachable {
+            // The top face pressed into by a little, and the approach above it, at the same
+            // quarter turn; also a few millimetres nearer and further out (a detection is off
+            // by that much), so that no block lies on the very edge of the reach.
+            let reachable_at = |dr_mm: f64| {
+                let k = if r > 0.0 { (r + dr_mm) / r } else { 1.0 };
+                let xy = [c[0] * k, c[1] * k];
+                let top = [xy[0], xy[1], (layer as f64 + 1.0) * size - REACH_PRESS_MM];
+                let above = [xy[0], xy[1], top[2] + APPROACH_MM];
+                grasp::top_down_quarter_turns(top, yaw)
+                    .iter()
+                    .zip(grasp::top_down_quarter_turns(above, yaw).iter())
+                    .any(|(at, over)| {
+                        clear_grasp(config, at, xy, top[2])
+                            && ik::solve(&config.arm, over, &config.start_joints_rad).is_ok()
+                    })
+            };
+            if ![-REACH_MARGIN_MM, 0.0, REACH_MARGIN_MM]
+                .into_iter()
+                .all(reachable_at)
+            {
                 return false;
             }
         }

@@ -63,6 +63,10 @@ pub struct Tuning {
     pub observe_rad: [f64; 4],
     /// When `true`, the observing pose is the cup-down `[task] hold_*` pose instead.
     pub observe_cup_down: bool,
+    /// Fastest joint speed while the cup holds a block from the top, rad/s (at most the speed
+    /// limits): a base swing at speed throws the block outward, and the moment of that on the
+    /// small cup peels it.
+    pub holding_max_rad_s: f64,
 }
 
 impl Default for Tuning {
@@ -82,12 +86,13 @@ impl Default for Tuning {
             release_gap_mm: 4.0,
             side_preplace_mm: 20.0,
             line: LineSpec {
-                centre_mm: [110.0, 0.0],
+                centre_mm: [-110.0, 0.0],
                 angle_rad: std::f64::consts::FRAC_PI_2,
                 spacing_mm: 45.0,
             },
             observe_rad: [0.0, 0.0, 0.0, -std::f64::consts::FRAC_PI_4],
             observe_cup_down: false,
+            holding_max_rad_s: 3.0,
         }
     }
 }
@@ -189,6 +194,7 @@ impl PlannerConfig {
             ("same_place_mm", t.same_place_mm),
             ("clearance_mm", t.clearance_mm),
             ("side_preplace_mm", t.side_preplace_mm),
+            ("holding_max_rad_s", t.holding_max_rad_s),
         ];
         for (what, value) in positive {
             if !(value.is_finite() && value > 0.0) {

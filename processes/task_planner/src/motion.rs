@@ -34,8 +34,12 @@ use crate::error::MotionError;
 use crate::scene::{Scene, Seen, dist};
 use crate::task::Dest;
 
-/// Time added to the cost of a back-shoulder solution (reaching over the base), s.
-const BACK_SHOULDER_PENALTY_S: f64 = 0.0;
+/// Time added to the cost of a back-shoulder solution (reaching over the base) where the arm
+/// chooses a branch (not where it continues a move), s: the front shoulder keeps the base away
+/// from its ±180° stops and the arm out of the camera's view of the stack.
+const BACK_SHOULDER_PENALTY_S: f64 = 0.5;
+/// Probes along each link of the arm.
+const PROBES_PER_LINK: usize = 4;
 /// Samples per transit checked for collisions.
 const TRANSIT_SAMPLES: usize = 24;
 /// Samples of a rise (fall) next to the pose it leaves (reaches) that are not checked: the arm
@@ -57,8 +61,11 @@ const MAX_CUP_AXIS_Z: f64 = 0.1;
 /// The arm is at a pose if the slowest joint needs at most this to get there, s (the servos stop
 /// a few milliradians off a plan's end).
 const ARRIVED_S: f64 = 0.05;
-/// Share of the speed limits (and of the acceleration bound) a side grip is carried at.
-const SIDE_GRIP_SPEED: f64 = 0.5;
+/// Fastest joint speed a side grip is carried at, rad/s (at most the speed limit): the grip
+/// hangs on the cup's lip and its support, and peels under the swing of a fast carry.
+const SIDE_GRIP_MAX_RAD_S: f64 = 1.25;
+/// Acceleration bound of a side grip's carry, rad/s² (at most the configured bound).
+const SIDE_GRIP_MAX_ACCEL_RAD_S2: f64 = 15.0;
 /// Cosine of the tilt up to which a top grip needs no support (18 degrees).
 const UPRIGHT_COS: f64 = 0.95;
 
@@ -198,8 +205,21 @@ impl<'a> MotionPlanner<'a> {
             let above = [grip[0], grip[1], grip[2] + lift];
             match self.vertical_pairs(q0, above, grip, block.yaw_rad, "the block") {
                 Ok(p) => {
-                    pairs = p;
-                    break;
+                    // The upper arm and the forearm must clear every block, the one to pick and
+                    // the column under it too, at both ends of the approach (near the base a
+                    // folded arm reaches into them).
+                    pairs = p
+                        .into_iter()
+                        .filter(|(a, g)| self.links_clear(a) && self.links_clear(g))
+                        .collect();
+                    if !pairs.is_empty() {
+                        break;
+                    }
+                    lift_error = Some(MotionError::Blocked {
+                        what: "the block",
+                        detail: "the arm's links would touch the blocks beside or under it"
+                            .to_owned(),
+                    });
                 }
                 Err(e) => lift_error = Some(e),
             }
@@ -214,13 +234,18 @@ impl<'a> MotionPlanner<'a> {
             xy: block.xy(),
             top_z: block.top_mm[2],
         };
-        let without_me = self.without(&me);
-        // Carrying: the block just picked is no obstacle any more, the one below it is.
-        let mut carrying = self.without(&me);
-        carrying.obstacles.push(Obstacle {
-            top_z: block.top_mm[2] - s,
-            ..me
-        });
+        // The block to pick is no obstacle any more, the column under it (if any) still is.
+        let mut without_me = self.without(&me);
+        if block.top_mm[2] > 1.5 * s {
+            without_me.obstacles.push(Obstacle {
+                top_z: block.top_mm[2] - s,
+                ..me
+            });
+        }
+        let carrying = Self {
+            cfg: self.cfg,
+            obstacles: without_me.obstacles.clone(),
+        };
         // The soonest grasp and placement between which the block can be carried hanging
         // safely all the way (a carry that must flip the arm over is no option).
         let mut error = None;
@@ -469,6 +494,22 @@ impl<'a> MotionPlanner<'a> {
             .collect())
     }
 
+    /// Whether the straight moves `pre -> place -> retreat[0] -> ...` all exist.
+    fn straight_chain(
+        &self,
+        pre: &Joints,
+        place: &Joints,
+        retreat: &[Joints],
+    ) -> Result<(), MotionError> {
+        self.straight(pre, place, true, false)?;
+        let mut last = place;
+        for q in retreat {
+            self.straight(last, q, false, false)?;
+            last = q;
+        }
+        Ok(())
+    }
+
     fn straight_into(
         &self,
         qa: &Joints,
@@ -662,7 +703,7 @@ impl<'a> MotionPlanner<'a> {
     fn hold_q_at(&self, from: &Joints, at_mm: [f64; 3]) -> Result<Joints, MotionError> {
         // Any yaw will do at the holding pose: eighth turns, the nearest.
         let poses: [Se3; 8] = std::array::from_fn(|k| grasp::top_down(at_mm, k as f64 * FRAC_PI_4));
-        self.best(&poses, from, "the holding pose")
+        self.best(&poses, from, "the holding pose", BACK_SHOULDER_PENALTY_S)
             .map(|(q, _, _)| q)
     }
 
@@ -683,6 +724,7 @@ impl<'a> MotionPlanner<'a> {
         poses: &[Se3],
         from: &Joints,
         what: &'static str,
+        back_penalty_s: f64,
     ) -> Result<(Joints, usize, Shoulder), MotionError> {
         let mut best: Option<(f64, Joints, usize, Shoulder)> = None;
         let mut first_error = None;
@@ -692,7 +734,7 @@ impl<'a> MotionPlanner<'a> {
                     for s in solutions.iter() {
                         let mut cost = self.move_cost_s(from, &s.q_rad);
                         if s.branch.shoulder == Shoulder::Back {
-                            cost += BACK_SHOULDER_PENALTY_S;
+                            cost += back_penalty_s;
                         }
                         if best.as_ref().is_none_or(|(c, _, _, _)| cost < *c) {
                             best = Some((cost, s.q_rad, index, s.branch.shoulder));
@@ -720,14 +762,26 @@ impl<'a> MotionPlanner<'a> {
         }
     }
 
-    /// The solution of one pose on the same branch as `from` if there is one (nearest first).
+    /// The solution of one pose soonest reached from `from` (the nearest: a move continues).
     fn solve_one(
         &self,
         pose: &Se3,
         from: &Joints,
         what: &'static str,
     ) -> Result<Joints, MotionError> {
-        self.best(std::slice::from_ref(pose), from, what)
+        self.best(std::slice::from_ref(pose), from, what, 0.0)
+            .map(|(q, _, _)| q)
+    }
+
+    /// The solution of one pose where the arm chooses its branch: the front shoulder unless the
+    /// back one is [`BACK_SHOULDER_PENALTY_S`] sooner.
+    fn solve_choosing(
+        &self,
+        pose: &Se3,
+        from: &Joints,
+        what: &'static str,
+    ) -> Result<Joints, MotionError> {
+        self.best(std::slice::from_ref(pose), from, what, BACK_SHOULDER_PENALTY_S)
             .map(|(q, _, _)| q)
     }
 }

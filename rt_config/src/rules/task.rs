@@ -76,6 +76,13 @@ pub(super) fn motion(
         accel,
         || "must be a finite number above 0",
     )?;
+    let empty = m.max_accel_empty_rad_s2;
+    c.require(
+        empty.is_finite() && empty >= accel,
+        "motion.max_accel_empty_rad_s2",
+        empty,
+        || format!("must be a finite number of at least motion.max_accel_rad_s2 = {accel}"),
+    )?;
     let fall_ms = gripper.release_delay_ms;
     let dwell_ms = m.release_dwell_ms;
     c.require(dwell_ms >= fall_ms, "motion.release_dwell_ms", dwell_ms, || {

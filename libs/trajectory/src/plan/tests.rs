@@ -1,11 +1,8 @@
 use super::*;
 use approx::assert_relative_eq;
 
-const ALL: [TimeScaling; 3] = [
-    TimeScaling::Linear,
-    TimeScaling::Cubic,
-    TimeScaling::Quintic,
-];
+/// Every scaling, Pchip included: the pick path below blends through its "above" poses.
+const ALL: [TimeScaling; 4] = TimeScaling::ALL;
 
 fn wp(q_rad: Joints, pump_on: bool) -> Waypoint {
     Waypoint { q_rad, pump_on }
@@ -39,6 +36,7 @@ fn pick(scaling: TimeScaling, pump_dwell_s: f64) -> Plan {
         pump_dwell_s,
         release_dwell_s: pump_dwell_s,
         max_accel_rad_s2: f64::INFINITY,
+        max_accel_empty_rad_s2: f64::INFINITY,
     };
     let limits = SpeedLimits::new([2.0, 1.5, 1.5, 3.0, 3.0, 3.0]).expect("positive limits");
     Plan::through(&home, &[above, grip, lifted, home], &limits, &options).expect("valid plan")
@@ -652,8 +650,9 @@ fn the_acceleration_bound_stretches_short_moves_and_is_kept() {
         min_segment_s: 0.01,
         ..PlanOptions::default()
     };
+    // The move starts with the pump off: the empty-cup bound is the one that applies.
     let bounded = PlanOptions {
-        max_accel_rad_s2: 10.0,
+        max_accel_empty_rad_s2: 10.0,
         ..free
     };
     let fast = Plan::through(&start, &[near], &limits, &free).expect("plan");

@@ -9,7 +9,7 @@ use trajectory::Waypoint;
 
 use super::{
     APPROACH_SKIP, FOOTPRINT, LINK_RADIUS_MM, MAX_CUP_AXIS_Z, MAX_RAISE_MM, MID_RADIUS_MM,
-    MotionPlanner, Probe, TRANSIT_SAMPLES, UPRIGHT_COS, wp,
+    MotionPlanner, PROBES_PER_LINK, Probe, TRANSIT_SAMPLES, UPRIGHT_COS, wp,
 };
 use crate::error::MotionError;
 use crate::scene::dist;
@@ -148,6 +148,16 @@ impl MotionPlanner<'_> {
         }
     }
 
+    /// Whether the upper arm and the forearm are clear at `q` (the hand and the cup are left
+    /// out: they reach down to what the cup touches).
+    pub(super) fn links_clear(&self, q: &Joints) -> bool {
+        let probes = self.probes(q, false);
+        // The hand's probes (wrist to cup) come last.
+        probes[..probes.len().saturating_sub(PROBES_PER_LINK)]
+            .iter()
+            .all(|p| self.probe_clear(p))
+    }
+
     /// Whether the straight joint path `a -> b` keeps the arm and the held block clear.
     pub(super) fn path_clear(&self, a: &Joints, b: &Joints, holding: bool) -> bool {
         self.path_clear_part(a, b, holding, 1..TRANSIT_SAMPLES)
@@ -200,8 +210,8 @@ impl MotionPlanner<'_> {
         })
     }
 
-    /// The points of the arm checked against the blocks: along the forearm and the hand, the cup,
-    /// and the held block.
+    /// The points of the arm checked against the blocks: along the upper arm, the forearm and
+    /// the hand, the cup (last of the arm's), and the held block.
     fn probes(&self, q: &Joints, holding: bool) -> Vec<Probe> {
         let frames = self.cfg.arm.fk_frames(FrameSet::Upright, q);
         let origin = |i: usize| {
@@ -209,10 +219,10 @@ impl MotionPlanner<'_> {
             [t.x, t.y, t.z]
         };
         let mut probes = Vec::with_capacity(20);
-        for seg in 2..6 {
+        for seg in 1..6 {
             let (p0, p1) = (origin(seg), origin(seg + 1));
-            for k in 1..=4 {
-                let t = f64::from(k) / 4.0;
+            for k in 1..=PROBES_PER_LINK {
+                let t = k as f64 / PROBES_PER_LINK as f64;
                 probes.push(Probe {
                     centre: std::array::from_fn(|j| p0[j] + (p1[j] - p0[j]) * t),
                     half_h: LINK_RADIUS_MM,

@@ -3,9 +3,10 @@
 
 use std::f64::consts::{FRAC_PI_2, FRAC_PI_3, FRAC_PI_6};
 
+use kinematics::ik::Shoulder;
 use kinematics::{Joints, grasp};
 
-use super::{FOOTPRINT, LINK_RADIUS_MM, MotionPlanner, PlacePoses};
+use super::{BACK_SHOULDER_PENALTY_S, FOOTPRINT, LINK_RADIUS_MM, MotionPlanner, PlacePoses};
 use crate::error::MotionError;
 use crate::task::Dest;
 
@@ -41,7 +42,7 @@ impl MotionPlanner<'_> {
                 grasp::side(p, approach, 0.0)
             };
             let poses = (|| -> Result<PlacePoses, MotionError> {
-                let q_pre = self.solve_one(&at(0.0, pre_up), q0, "side pre-place pose")?;
+                let q_pre = self.solve_choosing(&at(0.0, pre_up), q0, "side pre-place pose")?;
                 let q_place = self.solve_near(&at(0.0, 0.0), &q_pre, "side placing pose")?;
                 // Back off the face, then up until the hand clears the block just placed (as
                 // high as the arm reaches, backing off further when it cannot rise).
@@ -57,6 +58,12 @@ impl MotionPlanner<'_> {
                     let Ok(retreat) = retreat.map_err(|e| error = Some(e)) else {
                         continue;
                     };
+                    // The straight moves of the placement must exist on this branch (near the
+                    // base's stops a point of one may only be reached by flipping the wrist).
+                    if let Err(e) = self.straight_chain(&q_pre, &q_place, &retreat) {
+                        error = Some(e);
+                        continue;
+                    }
                     // The held block comes in beside the stack at the pre-place height and
                     // slides over it, never over the stack lower down.
                     let side = 2.0 * FOOTPRINT * s + self.cfg.tuning.clearance_mm;
@@ -87,6 +94,15 @@ impl MotionPlanner<'_> {
             }
         }
         if !options.is_empty() {
+            // Soonest reached first, the front shoulder preferred: a carry that flips the arm
+            // over its base swings the held block through every tilt on the way.
+            let cost = |p: &PlacePoses| {
+                let back = self
+                    .branch_of(&p.pre)
+                    .is_some_and(|b| b.shoulder == Shoulder::Back);
+                self.move_cost_s(q0, &p.pre) + if back { BACK_SHOULDER_PENALTY_S } else { 0.0 }
+            };
+            options.sort_by(|a, b| cost(a).total_cmp(&cost(b)));
             return Ok(options);
         }
         Err(last_error.unwrap_or(MotionError::Blocked {

@@ -1,11 +1,23 @@
-//! Timing a route into a plan: at the speed limits, or gently where a side grip is carried.
+//! Timing a route into a plan: at the speed limits with the cup empty, slower while it holds a
+//! block (from the top), slowest where a side grip is carried.
 
 use kinematics::Joints;
 use shared_types::MAX_KNOTS;
-use trajectory::{Knot, Plan, PlanOptions, Waypoint};
+use trajectory::{Knot, Plan, PlanOptions, SpeedLimits, Waypoint};
 
-use super::{MotionPlanner, Planned, SIDE_GRIP_SPEED};
+use super::{MotionPlanner, Planned, SIDE_GRIP_MAX_ACCEL_RAD_S2, SIDE_GRIP_MAX_RAD_S};
 use crate::error::MotionError;
+
+/// How fast a segment may go: by what the cup holds while it runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Carry {
+    /// The pump is off: the speed limits.
+    Empty,
+    /// The pump is on: at most `Tuning::holding_max_rad_s`.
+    Holding,
+    /// A side grip's carry: at most [`SIDE_GRIP_MAX_RAD_S`] and [`SIDE_GRIP_MAX_ACCEL_RAD_S2`].
+    Gentle,
+}
 
 impl MotionPlanner<'_> {
     pub(super) fn finish(
@@ -14,17 +26,11 @@ impl MotionPlanner<'_> {
         pump_on: bool,
         route: Vec<Waypoint>,
     ) -> Result<Planned, MotionError> {
-        let start = Waypoint {
-            q_rad: *q0,
-            pump_on,
-        };
-        let end_q = route.last().map_or(*q0, |w| w.q_rad);
-        let plan = Plan::through(&start, &route, &self.cfg.limits, &self.cfg.plan_options)?;
-        planned(plan, end_q)
+        self.finish_gentle(q0, pump_on, route, 0..0)
     }
 
-    /// Like [`finish`](Self::finish), with the waypoints in `slow` (a side grip's carry, which
-    /// peels under a jerk) timed at [`SIDE_GRIP_SPEED`] of the speed limits and acceleration bound.
+    /// Like [`finish`](Self::finish), with the segments into the waypoints of `slow` (a side
+    /// grip's carry, which peels under a swing) timed as [`Carry::Gentle`].
     pub(super) fn finish_gentle(
         &self,
         q0: &Joints,
@@ -32,52 +38,67 @@ impl MotionPlanner<'_> {
         route: Vec<Waypoint>,
         slow: std::ops::Range<usize>,
     ) -> Result<Planned, MotionError> {
-        if slow.is_empty() || route.is_empty() {
-            return self.finish(q0, pump_on, route);
-        }
-        let mut gentle_limits = self.cfg.limits;
-        for v in &mut gentle_limits.max_rad_s {
-            *v *= SIDE_GRIP_SPEED;
-        }
-        let gentle_options = PlanOptions {
-            max_accel_rad_s2: self.cfg.plan_options.max_accel_rad_s2 * SIDE_GRIP_SPEED,
-            ..self.cfg.plan_options
-        };
-        let pieces = [
-            (0..slow.start, &self.cfg.limits, &self.cfg.plan_options),
-            (slow.clone(), &gentle_limits, &gentle_options),
-            (
-                slow.end..route.len(),
-                &self.cfg.limits,
-                &self.cfg.plan_options,
-            ),
-        ];
-        let mut from = Waypoint {
+        let end_q = route.last().map_or(*q0, |w| w.q_rad);
+        let start = Waypoint {
             q_rad: *q0,
             pump_on,
         };
-        let mut knots: Vec<Knot> = Vec::new();
-        for (range, limits, options) in pieces {
-            let Some(part) = route.get(range) else {
-                continue;
-            };
-            if part.is_empty() {
-                continue;
+        // The segment into waypoint i runs with the pump as the waypoint before left it.
+        let carry = |i: usize| {
+            let before = if i == 0 { pump_on } else { route[i - 1].pump_on };
+            if slow.contains(&i) {
+                Carry::Gentle
+            } else if before {
+                Carry::Holding
+            } else {
+                Carry::Empty
             }
-            let plan = Plan::through(&from, part, limits, options)?;
+        };
+        let mut from = start;
+        let mut knots: Vec<Knot> = Vec::new();
+        let mut i = 0;
+        while i < route.len() {
+            let class = carry(i);
+            let mut end = i + 1;
+            while end < route.len() && carry(end) == class {
+                end += 1;
+            }
+            let part = &route[i..end];
+            let (limits, options) = self.limits_for(class);
+            let plan = Plan::through(&from, part, &limits, &options)?;
             let offset_s = knots.last().map_or(0.0, |k| k.t_s);
             let skip = usize::from(!knots.is_empty());
             knots.extend(plan.knots().iter().skip(skip).map(|k| Knot {
                 t_s: offset_s + k.t_s,
                 ..*k
             }));
-            if let Some(w) = part.last() {
-                from = *w;
-            }
+            from = route[end - 1];
+            i = end;
         }
-        let end_q = route.last().map_or(*q0, |w| w.q_rad);
+        if knots.is_empty() {
+            // No waypoint: the trajectory crate's error says so.
+            Plan::through(&start, &route, &self.cfg.limits, &self.cfg.plan_options)?;
+        }
         let plan = Plan::from_knots(&knots, self.cfg.plan_options.scaling)?;
         planned(plan, end_q)
+    }
+
+    /// The speed limits and plan options of a class of segment.
+    fn limits_for(&self, class: Carry) -> (SpeedLimits, PlanOptions) {
+        let mut limits = self.cfg.limits;
+        let mut options = self.cfg.plan_options;
+        let cap = match class {
+            Carry::Empty => return (limits, options),
+            Carry::Holding => self.cfg.tuning.holding_max_rad_s,
+            Carry::Gentle => {
+                options.max_accel_rad_s2 = options.max_accel_rad_s2.min(SIDE_GRIP_MAX_ACCEL_RAD_S2);
+                SIDE_GRIP_MAX_RAD_S
+            }
+        };
+        for v in &mut limits.max_rad_s {
+            *v = v.min(cap);
+        }
+        (limits, options)
     }
 }
 

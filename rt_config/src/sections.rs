@@ -44,7 +44,7 @@ impl Default for MotionConfig {
             pump_dwell_ms: 300,
             release_dwell_ms: 500,
             max_accel_rad_s2: 30.0,
-            max_accel_empty_rad_s2: 30.0,
+            max_accel_empty_rad_s2: 80.0,
         }
     }
 }
@@ -294,15 +294,15 @@ pub struct TaskConfig {
 impl Default for TaskConfig {
     fn default() -> Self {
         Self {
-            stack_x_mm: 150.0,
+            stack_x_mm: -150.0,
             stack_y_mm: 0.0,
             lift_mm: 50.0,
             hold_x_mm: 0.0,
             hold_y_mm: 120.0,
             hold_z_mm: 150.0,
             top_place_layers: 3,
-            buffer_min_x_mm: -200.0,
-            buffer_max_x_mm: -100.0,
+            buffer_min_x_mm: 100.0,
+            buffer_max_x_mm: 200.0,
             buffer_min_y_mm: -100.0,
             buffer_max_y_mm: 100.0,
         }

@@ -41,8 +41,15 @@ fn the_shipped_config_loads_and_gives_the_seed_arm() {
     assert_eq!(cell.servo_ids(), [1, 2, 3, 4, 5, 6]);
     assert_eq!(cell.servo_models()[..3], [ServoModel::Mx28; 3]);
     assert_eq!(cell.servo_models()[3..], [ServoModel::Ax12a; 3]);
-    assert_eq!(cell.speed_limits_rad_s(), [2.5; JOINTS]);
+    assert_eq!(cell.speed_limits_rad_s(), [4.5; JOINTS]);
     assert_eq!(cell.motion().scaling, Scaling::Cubic);
+    assert_eq!(
+        (
+            cell.motion().max_accel_rad_s2,
+            cell.motion().max_accel_empty_rad_s2
+        ),
+        (30.0, 80.0)
+    );
     assert_eq!((cell.bus().baud, cell.bus().protocol), (1_000_000, 1));
     assert_eq!(
         (cell.realtime().policy, cell.realtime().priority),

@@ -77,9 +77,31 @@ fn dh_tables_have_six_rows() {
 
 rule!(lookahead_positive: "motion.lookahead_ms" = "0" => "motion.lookahead_ms", "0", "outside 1..=1000 ms");
 rule!(min_speed_above_zero: "motion.min_speed_rad_s" = "0.0" => "motion.min_speed_rad_s", "0", "which a Dynamixel reads as full speed");
-rule!(min_speed_below_the_joint_limits: "motion.min_speed_rad_s" = "3.0" => "motion.min_speed_rad_s", "3", "above arm.joints[0].max_speed_rad_s = 2.5");
+
+#[test]
+fn min_speed_below_the_joint_limits() {
+    // Above every joint's limit as shipped, so the first joint is the one named.
+    let cell = load(&shipped()).unwrap();
+    let limits = cell.speed_limits_rad_s();
+    let fastest = limits.iter().copied().fold(0.0, f64::max);
+    let min_speed_rad_s = fastest + 1.0;
+    let text = set(
+        &shipped(),
+        "motion.min_speed_rad_s",
+        &float_literal(min_speed_rad_s),
+    );
+    expect_invalid(
+        &text,
+        "motion.min_speed_rad_s",
+        &min_speed_rad_s.to_string(),
+        &format!("above arm.joints[0].max_speed_rad_s = {}", limits[0]),
+    );
+}
+
 rule!(min_segment_positive: "motion.min_segment_ms" = "0" => "motion.min_segment_ms", "0", "outside 1..=60000 ms");
 rule!(pump_dwell_positive: "motion.pump_dwell_ms" = "0" => "motion.pump_dwell_ms", "0", "outside 1..=10000 ms");
+rule!(empty_accel_at_least_the_loaded_one: "motion.max_accel_empty_rad_s2" = "20.0" => "motion.max_accel_empty_rad_s2", "20", "at least motion.max_accel_rad_s2 = 30");
+rule!(empty_accel_finite: "motion.max_accel_empty_rad_s2" = "inf" => "motion.max_accel_empty_rad_s2", "inf", "must be a finite number");
 rule!(release_dwell_covers_the_fall: "motion.release_dwell_ms" = "200" => "motion.release_dwell_ms", "200", "below gripper.release_delay_ms = 350");
 
 // [bus]
@@ -133,15 +155,15 @@ rule!(block_colors_present: "blocks.colors" = "[]" => "blocks.colors", "[]", "ne
 rule!(stack_on_the_board: "task.stack_x_mm" = "300.0" => "task.stack_x_mm", "300", "off the board");
 rule!(stack_within_reach: "task.stack_y_mm" = "280.0" => "task.stack_y_mm", "280", "outside the reach arm.reach_min_mm..arm.reach_max_mm = 60..300 mm");
 rule!(stack_not_on_the_base: "task.stack_x_mm" = "30.0" => "task.stack_x_mm", "30", "puts the stack 30.0 mm from the base axis");
-rule!(stack_clear_of_the_buffer: "task.stack_x_mm" = "-150.0" => "task.stack_x_mm", "-150", "within one block (blocks.size_mm = 35) of the buffer");
+rule!(stack_clear_of_the_buffer: "task.stack_x_mm" = "150.0" => "task.stack_x_mm", "150", "within one block (blocks.size_mm = 35) of the buffer");
 rule!(lift_positive: "task.lift_mm" = "0.0" => "task.lift_mm", "0", "must be above 0");
 rule!(hold_within_reach: "task.hold_y_mm" = "20.0" => "task.hold_y_mm", "20", "puts the holding pose 20.0 mm from the base axis");
 rule!(hold_below_the_arm: "task.hold_z_mm" = "500.0" => "task.hold_z_mm", "500", "below the upright arm's cup (l01 + l2 + l34 + d56 = 427.28 mm)");
 rule!(top_layers_positive: "task.top_place_layers" = "0" => "task.top_place_layers", "0", "outside 1..=8");
-rule!(buffer_ordered: "task.buffer_min_x_mm" = "-110.0" => "task.buffer_max_x_mm", "-100", "at least one block (blocks.size_mm = 35) above task.buffer_min_x_mm = -110");
+rule!(buffer_ordered: "task.buffer_min_x_mm" = "190.0" => "task.buffer_max_x_mm", "200", "at least one block (blocks.size_mm = 35) above task.buffer_min_x_mm = 190");
 rule!(buffer_on_the_board: "task.buffer_min_y_mm" = "-300.0" => "task.buffer_min_y_mm", "-300", "off the board");
 rule!(buffer_within_reach: "task.buffer_min_y_mm" = "-250.0" => "task.buffer_min_y_mm", "-250", "puts the buffer's farthest corner 320.2 mm");
-rule!(buffer_clear_of_the_base: "task.buffer_max_x_mm" = "50.0" => "task.buffer_max_x_mm", "50", "brings the buffer within 0.0 mm of the base axis");
+rule!(buffer_clear_of_the_base: "task.buffer_min_x_mm" = "-50.0" => "task.buffer_min_x_mm", "-50", "brings the buffer within 0.0 mm of the base axis");
 
 // [realtime]
 

@@ -4,7 +4,7 @@
 //! metre-sized bodies, so they are scaled to the cell: `length_unit = 0.01` makes the slop
 //! 0.05 mm, the penetration push-out at most 30 mm/s and the contact recycling 0.5 mm; the
 //! speculative (predictive) contact distance is set to 2 mm, which covers the fastest link
-//! (2.5 rad/s at 0.4 m = 1 m/s, 1 mm per 1 ms step).
+//! (the cell's 4.5 rad/s at 0.4 m = 1.8 m/s, 1.8 mm per 1 ms step).
 
 use rapier3d_f64::glamx::DVec3;
 use rapier3d_f64::prelude::PhysicsWorld;

@@ -275,7 +275,9 @@ fn clear_grasp(config: &WorldConfig, at: &kinematics::Se3, xy: [f64; 2], top_z_m
     };
     let reach_mm = ELBOW_CLEARANCE_MM + config.block_size_mm * std::f64::consts::FRAC_1_SQRT_2;
     solutions.iter().any(|s| {
-        let frames = config.arm.fk_frames(kinematics::FrameSet::Upright, &s.q_rad);
+        let frames = config
+            .arm
+            .fk_frames(kinematics::FrameSet::Upright, &s.q_rad);
         let elbow = frames.frames[ELBOW_FRAME].translation_mm;
         let beside = (elbow.x - xy[0]).hypot(elbow.y - xy[1]) >= reach_mm;
         beside || elbow.z >= top_z_mm + ELBOW_CLEARANCE_MM

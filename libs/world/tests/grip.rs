@@ -60,11 +60,12 @@ fn a_centred_top_grasp_holds_through_a_lift_and_a_move_at_servo_speed() {
     let mut events = move_to(&mut world, &above, 0.5, true);
     assert_eq!(world.held(), Some(0));
     assert!(world.block(0).unwrap().centre_mm[2] > 60.0);
-    // Carry to the other side at the servos' 2.5 rad/s.
+    // Carry to the other side faster than the joints' planner limit (4.5 rad/s in
+    // config/cell.toml).
     let target = [-60.0, 170.0];
     let over = top_down(&world, [target[0], target[1], SIZE + 50.0], 0.0, &above);
     let duration = 1.0;
-    assert!(peak_speed(&above, &over, duration) > 2.0);
+    assert!(peak_speed(&above, &over, duration) > 4.5);
     events.extend(move_to(&mut world, &over, duration, true));
     assert!(
         !events

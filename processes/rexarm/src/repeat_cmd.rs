@@ -30,9 +30,14 @@ const SETTLED_RAD_S: f64 = 0.01;
 pub struct RepeatArgs {
     /// The waypoint file (from `rexarm teach`, or written by hand as for `rexarm plan`).
     pub file: PathBuf,
-    /// Time scaling, overriding `motion.scaling` of the config.
+    /// Time scaling, overriding `motion.scaling` of the config: linear, cubic, quintic or pchip.
     #[arg(long)]
     pub scaling: Option<TimeScaling>,
+    /// Share of the joints' speed limits to replay at (0 < F <= 1). The servos follow a
+    /// setpoint `motion.lookahead_ms` down the plan, so on short, fast segments they round the
+    /// taught poses off; a slower replay passes closer to them.
+    #[arg(long, default_value_t = 1.0)]
+    pub speed_scale: f64,
     /// Send the plan and exit without waiting for the arm to finish.
     #[arg(long)]
     pub no_wait: bool,
@@ -47,9 +52,17 @@ fn plans(
     points: &[Waypoint],
     cell: &rt_config::CellConfig,
     scaling: TimeScaling,
+    speed_scale: f64,
 ) -> anyhow::Result<Vec<Plan>> {
+    if !(speed_scale > 0.0 && speed_scale <= 1.0) {
+        bail!("--speed-scale {speed_scale}: must be above 0 and at most 1");
+    }
     let mut options = cell.plan_options();
     options.scaling = scaling;
+    let mut limits = *cell.speed_limits();
+    for v in &mut limits.max_rad_s {
+        *v *= speed_scale;
+    }
     let mut from = Waypoint {
         q_rad: *start,
         pump_on: false,
@@ -60,7 +73,7 @@ fn plans(
         // The start is a knot; pump changes add dwell knots, so shrink the run until it fits.
         let mut take = rest.len().min(MAX_KNOTS - 1);
         let plan = loop {
-            let plan = Plan::through(&from, &rest[..take], cell.speed_limits(), &options)
+            let plan = Plan::through(&from, &rest[..take], &limits, &options)
                 .context("cannot plan through the waypoints")?;
             if plan.knots().len() <= MAX_KNOTS || take == 1 {
                 break plan;
@@ -146,8 +159,14 @@ pub fn repeat(config: &Path, args: &RepeatArgs) -> Result<String, CliError> {
         })
         .collect();
     let scaling = args.scaling.unwrap_or(cell.plan_options().scaling);
-    let plans = plans(&state.position_rad, &points, &cell, scaling)
-        .with_context(|| args.file.display().to_string())?;
+    let plans = plans(
+        &state.position_rad,
+        &points,
+        &cell,
+        scaling,
+        args.speed_scale,
+    )
+    .with_context(|| args.file.display().to_string())?;
     let total_s: f64 = plans.iter().map(Plan::duration_s).sum();
     let mut last = state;
     for (i, plan) in plans.iter().enumerate() {
@@ -332,7 +351,7 @@ mod tests {
             })
             .collect();
         let start = [0.0; 6];
-        let plans = plans(&start, &points, &cell, TimeScaling::Cubic).unwrap();
+        let plans = plans(&start, &points, &cell, TimeScaling::Cubic, 1.0).unwrap();
         assert!(plans.len() >= 3, "{} plans", plans.len());
         assert!(plans.iter().all(|p| p.knots().len() <= MAX_KNOTS));
         assert_eq!(plans[0].knots()[0].q_rad, start);

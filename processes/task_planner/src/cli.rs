@@ -51,7 +51,7 @@ pub struct Args {
     #[arg(long, default_value_t = 3)]
     pub max_attempts: u32,
     /// line: centre of the line, world x,y in mm.
-    #[arg(long, value_delimiter = ',', num_args = 2, default_values_t = [-110.0, 0.0])]
+    #[arg(long, value_delimiter = ',', num_args = 2, default_values_t = [-140.0, 0.0])]
     pub line_centre_mm: Vec<f64>,
     /// line: direction of the line, degrees about z (0 = along +x).
     #[arg(long, default_value_t = 90.0, allow_negative_numbers = true)]

@@ -86,7 +86,7 @@ impl Default for Tuning {
             release_gap_mm: 4.0,
             side_preplace_mm: 20.0,
             line: LineSpec {
-                centre_mm: [-110.0, 0.0],
+                centre_mm: [-140.0, 0.0],
                 angle_rad: std::f64::consts::FRAC_PI_2,
                 spacing_mm: 45.0,
             },

@@ -196,7 +196,16 @@ impl<'a> MotionPlanner<'a> {
     pub fn pick(&self, q0: &Joints, block: &Seen, dest: &Dest) -> Result<Planned, MotionError> {
         let s = self.cfg.block_size_mm;
         // Press 0.5 mm into the top face so that the cup seals despite detection noise.
-        let grip = [block.top_mm[0], block.top_mm[1], block.top_mm[2] - 0.5];
+        // A block at rest stands on the board or on whole blocks: its top is a whole number of
+        // block sizes up, which the depth camera reads only to a millimetre or two (and a cup
+        // pressed in beyond its lip shoves the block).
+        let layers = (block.top_mm[2] / s).round();
+        let top_z = if layers >= 1.0 && (block.top_mm[2] - layers * s).abs() <= 0.25 * s {
+            layers * s
+        } else {
+            block.top_mm[2]
+        };
+        let grip = [block.top_mm[0], block.top_mm[1], top_z - 0.5];
         // The lift `h_l`, or less where the arm cannot reach that high above the block.
         let lifts = [self.cfg.lift_mm, 0.6 * self.cfg.lift_mm, 25.0, 12.0];
         let mut pairs = Vec::new();
@@ -256,7 +265,11 @@ impl<'a> MotionPlanner<'a> {
                 let mut route = Vec::new();
                 without_me.transit(q0, &q_above, false, "to the block", &mut route)?;
                 route.push(wp(q_above, false));
-                route.extend(self.straight(&q_above, &q_grip, false, true)?);
+                // Down with the pump off, a pause there for the servos to catch up with the
+                // plan (they follow it a little late, and a cup that seals while the arm still
+                // settles drags the block across the board), then the pump on.
+                route.extend(self.straight(&q_above, &q_grip, false, false)?);
+                route.push(wp(q_grip, true));
                 route.extend(self.straight(&q_grip, &q_above, true, true)?);
                 let mut last = None;
                 for poses in &self.place_options(&q_above, dest)? {
@@ -781,8 +794,13 @@ impl<'a> MotionPlanner<'a> {
         from: &Joints,
         what: &'static str,
     ) -> Result<Joints, MotionError> {
-        self.best(std::slice::from_ref(pose), from, what, BACK_SHOULDER_PENALTY_S)
-            .map(|(q, _, _)| q)
+        self.best(
+            std::slice::from_ref(pose),
+            from,
+            what,
+            BACK_SHOULDER_PENALTY_S,
+        )
+        .map(|(q, _, _)| q)
     }
 }
 

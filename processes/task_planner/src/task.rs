@@ -301,19 +301,23 @@ pub fn assess(
         return clear(scene.top_of_column(i, s));
     }
     // 3. Not in view: it may be under another block. Take the top off the nearest column
-    // (two layers or more) outside the goal's slots.
+    // (two layers or more) that is no part of the goal, outside the goal's slots first (a
+    // column standing where a later slot is must go anyway).
     let in_slot = |b: &Seen| {
         slots
             .iter()
             .any(|sl| b.distance_xy(sl.xy_mm) < 1.15 * s + tol)
     };
+    let key = |i: usize| {
+        let b = &scene.blocks[i];
+        (in_slot(b), b.xy()[0].hypot(b.xy()[1]))
+    };
     let column = (0..scene.blocks.len())
         .filter(|&i| !is_used(i) && !skipped(&scene.blocks[i]))
-        .filter(|&i| scene.blocks[i].top_mm[2] > 1.5 * s && !in_slot(&scene.blocks[i]))
+        .filter(|&i| scene.blocks[i].top_mm[2] > 1.5 * s)
         .min_by(|&a, &b| {
-            let da = scene.blocks[a].xy()[0].hypot(scene.blocks[a].xy()[1]);
-            let db = scene.blocks[b].xy()[0].hypot(scene.blocks[b].xy()[1]);
-            da.total_cmp(&db)
+            let (ka, kb) = (key(a), key(b));
+            ka.0.cmp(&kb.0).then(ka.1.total_cmp(&kb.1))
         });
     match column {
         Some(i) => clear(i),

@@ -66,23 +66,33 @@ fn every_rejection_reason_is_reported_with_its_text() {
     assert_eq!(code, RejectCode::JointLimit);
     assert!(text.contains("knot 1 joint 1"), "{text}");
 
-    // 0.5 rad in 200 ms, cubic: 3.75 rad/s > 2.5.
-    let p = plan_at(8, rig.now_ns, &[(0, here, false), (200, far, false)]);
+    // The configured limit of the base, and the window the arm may take to reach a first knot.
+    let limits = rig.core.config().limits;
+    let max_rad_s = limits.speed.max_rad_s[0];
+    // A cubic peaks at 1.5 times its mean speed: 0.3 * limit rad in 200 ms peaks at 2.25 times
+    // the limit.
+    let mut fast = here;
+    fast[0] += 0.3 * max_rad_s;
+    let p = plan_at(8, rig.now_ns, &[(0, here, false), (200, fast, false)]);
     let (code, text) = rejected(&mut rig, p);
     assert_eq!(code, RejectCode::SpeedLimit);
     assert!(text.contains("segment 0 drives joint 0"), "{text}");
-    assert!(text.contains("above its limit 2.5 rad/s"), "{text}");
+    assert!(
+        text.contains(&format!("above its limit {max_rad_s} rad/s")),
+        "{text}"
+    );
 
-    // The arm is 0.5 rad from the first knot: 200 ms at 2.5 rad/s, more than the 80 ms
-    // lookahead.
+    // The arm is twice the window's travel at the limit from the first knot (the window: the
+    // 80 ms lookahead).
+    let window_rad = max_rad_s * limits.start_window_s;
     let mut away = here;
-    away[0] += 0.5;
+    away[0] += 2.0 * window_rad;
     let p = plan_at(9, rig.now_ns, &[(0, away, false), (2_000, away, false)]);
     let (code, text) = rejected(&mut rig, p);
     assert_eq!(code, RejectCode::StartMismatch);
     assert!(text.contains("joint 0"), "{text}");
     // Within the window is fine.
-    away[0] = here[0] + 0.1;
+    away[0] = here[0] + 0.5 * window_rad;
     let out = rig.step_with(&[plan_at(10, rig.now_ns, &[(0, away, false)])], &[], &[]);
     assert_eq!(out.status.accepted_plans, 1);
     assert_eq!(out.status.rejected_plans, 9);

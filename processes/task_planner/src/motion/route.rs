@@ -12,6 +12,11 @@ use super::{
     MotionPlanner, PROBES_PER_LINK, Probe, TRANSIT_SAMPLES, UPRIGHT_COS, wp,
 };
 use crate::error::MotionError;
+
+/// A tilted grip's support must be at least this share of the way below the block (the cosine
+/// of the support's angle off straight down, over the tilt's sine): the servos follow a little
+/// off the plan, and a support at the side lets the block peel.
+const SUPPORT_BELOW: f64 = 0.85;
 use crate::scene::dist;
 
 impl MotionPlanner<'_> {
@@ -196,7 +201,7 @@ impl MotionPlanner<'_> {
         let axis = cup.rotation * Vector3::z();
         let x = cup.rotation * Vector3::x();
         let tilt_sin = (1.0 - axis.z * axis.z).max(0.0).sqrt();
-        axis.z <= MAX_CUP_AXIS_Z && (axis.z <= -UPRIGHT_COS || x.z >= 0.7 * tilt_sin)
+        axis.z <= MAX_CUP_AXIS_Z && (axis.z <= -UPRIGHT_COS || x.z >= SUPPORT_BELOW * tilt_sin)
     }
 
     /// Clear of every block top: beside it (footprints apart by half the clearance) or above

@@ -45,7 +45,11 @@ impl MotionPlanner<'_> {
         };
         // The segment into waypoint i runs with the pump as the waypoint before left it.
         let carry = |i: usize| {
-            let before = if i == 0 { pump_on } else { route[i - 1].pump_on };
+            let before = if i == 0 {
+                pump_on
+            } else {
+                route[i - 1].pump_on
+            };
             if slow.contains(&i) {
                 Carry::Gentle
             } else if before {

@@ -416,20 +416,3 @@ fn a_stack_top_read_as_a_colour_seen_twice_is_the_one_that_belongs() {
     let kept = crate::task::reconcile_stack_top(&slots, wrong.clone(), &cfg);
     assert_eq!(kept, wrong);
 }
-
-#[test]
-fn zz_diag_near_base() {
-    let cfg = cfg();
-    let s = cfg.block_size_mm;
-    let q0 = [0.0, 0.0, 0.0, 0.0, -std::f64::consts::FRAC_PI_4, 0.0];
-    let black = seen(BlockColor::Black, 5.0, 100.0, std::env::var("H").map_or(2.0, |v| v.parse().unwrap()) * s);
-    let blocks = vec![black, seen(BlockColor::Red, -131.0, 125.0, 3.0 * s), seen(BlockColor::Violet, -106.0, -111.0, s), seen(BlockColor::Green, 30.0, -186.0, 2.0 * s)];
-    let sc = scene(blocks);
-    let dest = first_layer(&cfg);
-    let planned = MotionPlanner::new(&cfg, &sc).pick(&q0, &black, &dest).unwrap_or_else(|e| panic!("ERR {e}"));
-    for k in planned.plan.knots() {
-        let f = cfg.arm.fk_frames(kinematics::FrameSet::Upright, &k.q_rad);
-        let pts: Vec<[i64; 3]> = f.frames.iter().map(|t| [t.translation_mm.x as i64, t.translation_mm.y as i64, t.translation_mm.z as i64]).collect();
-        println!("knot {:6.3} cup {:6.1?} q {:5.2?} frames {:?}", k.t_s, cfg.arm.fk(&k.q_rad).position_mm(), k.q_rad, pts);
-    }
-}

@@ -104,7 +104,9 @@ mod tests {
         assert_eq!(w.name, "default layout");
         assert_eq!(w.view.blocks.len(), 8);
         assert!(w.view.blocks.iter().all(|b| b.at_rest));
-        assert_eq!(w.stack_xy_mm, [150.0, 0.0]);
+        // The stack the world reports is the cell's.
+        let task = cell.task();
+        assert_eq!(w.stack_xy_mm, [task.stack_x_mm, task.stack_y_mm]);
         let w = prepare(
             &args(&["--scene-seed", "11", "--pre-stacked", "--distractors", "2"]),
             &cell,

@@ -60,6 +60,24 @@ fn check_scene(scene: &Scene, config: &WorldConfig, options: &SceneOptions) {
                     .iter()
                     .any(|p| ik::solve(&config.arm, p, &[0.0; 6]).is_ok())
             );
+            // ... by an arm whose elbow stays off the column (beside it or above its top).
+            let elbow_clear = grasp::top_down_quarter_turns(top, b.yaw_rad)
+                .iter()
+                .filter_map(|p| ik::solve(&config.arm, p, &[0.0; 6]).ok())
+                .any(|solutions| {
+                    solutions.iter().any(|sol| {
+                        let frames = config
+                            .arm
+                            .fk_frames(kinematics::FrameSet::Upright, &sol.q_rad);
+                        let e = frames.frames[2].translation_mm;
+                        (e.x - x).hypot(e.y - y) >= 30.0 + size / 2f64.sqrt()
+                            || e.z >= top[2] + 30.0
+                    })
+                });
+            assert!(
+                elbow_clear,
+                "{x} {y} {z}: only a folded elbow reaches its top"
+            );
         }
     }
     assert!(tallest <= options.max_stack);

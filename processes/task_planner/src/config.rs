@@ -24,7 +24,8 @@ pub struct LineSpec {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Tuning {
     /// A detection is used only if its frame was captured at least this long after the last
-    /// motion ended (blocks and arm settled, a whole exposure after the stop), ns.
+    /// motion ended (blocks and arm settled, a whole exposure after the stop), ns; after a pick,
+    /// which lets nothing go, any frame captured after the stop counts.
     pub settle_ns: u64,
     /// A placed block whose centre is further than this from its slot is placed again, mm.
     pub place_tolerance_mm: f64,

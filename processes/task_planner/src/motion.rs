@@ -313,54 +313,61 @@ impl<'a> MotionPlanner<'a> {
     ///
     /// [`MotionError`] naming the pose out of reach, a blocked transit or a plan refused.
     pub fn place(&self, q0: &Joints, dest: &Dest) -> Result<Planned, MotionError> {
-        let s = self.cfg.block_size_mm;
         // The placement the pick arrived at (its pre-place pose is where the arm is), else the
         // soonest the held block can be carried to.
         let options = self.place_options(q0, dest)?;
-        let mut route = Vec::new();
         // The servos stop a little off the plan's end: the nearest pre-place pose within a
         // short move counts as the one the pick arrived at.
-        let mut chosen = options
+        let chosen = options
             .iter()
             .map(|p| (self.move_cost_s(q0, &p.pre), p))
             .filter(|(cost_s, _)| *cost_s <= ARRIVED_S)
             .min_by(|a, b| a.0.total_cmp(&b.0))
             .map(|(_, p)| p.clone());
+        // From the pre-place pose the pick arrived at, else (or when no way back from it is
+        // found) from any other the held block can be carried to.
+        let mut error = None;
         if let Some(p) = &chosen {
-            route.push(wp(p.pre, true));
-        }
-        if chosen.is_none() {
-            let mut error = None;
-            for poses in &options {
-                let mut leg = Vec::new();
-                match self.arrive(q0, poses, &mut leg) {
-                    Ok(()) => {
-                        route.extend(leg);
-                        chosen = Some(poses.clone());
-                        break;
-                    }
-                    Err(e) => error = Some(e),
-                }
-            }
-            if chosen.is_none() {
-                return Err(error.unwrap_or(MotionError::Blocked {
-                    what: "block to the pre-place pose",
-                    detail: "no placement".to_owned(),
-                }));
+            match self.place_from(q0, dest, vec![wp(p.pre, true)], p) {
+                Ok(planned) => return Ok(planned),
+                Err(e) => error = Some(e),
             }
         }
-        let Some(poses) = chosen else {
-            return Err(MotionError::Blocked {
-                what: "block to the pre-place pose",
-                detail: "no placement".to_owned(),
-            });
-        };
+        for poses in &options {
+            if chosen.as_ref() == Some(poses) {
+                continue;
+            }
+            let mut leg = Vec::new();
+            let attempt = self
+                .arrive(q0, poses, &mut leg)
+                .and_then(|()| self.place_from(q0, dest, leg, poses));
+            match attempt {
+                Ok(planned) => return Ok(planned),
+                Err(e) => error = Some(e),
+            }
+        }
+        Err(error.unwrap_or(MotionError::Blocked {
+            what: "block to the pre-place pose",
+            detail: "no placement".to_owned(),
+        }))
+    }
+
+    /// The rest of a placement once `route` (from `q0`) has brought the held block to the
+    /// pre-place pose of `poses`: down, release, back off, and back to the holding pose.
+    fn place_from(
+        &self,
+        q0: &Joints,
+        dest: &Dest,
+        mut route: Vec<Waypoint>,
+        poses: &PlacePoses,
+    ) -> Result<Planned, MotionError> {
+        let s = self.cfg.block_size_mm;
         route.extend(self.straight(&poses.pre, &poses.place, true, false)?);
         let released = route.len();
         let mut last = poses.place;
-        for q in poses.retreat {
-            route.extend(self.straight(&last, &q, false, false)?);
-            last = q;
+        for q in &poses.retreat {
+            route.extend(self.straight(&last, q, false, false)?);
+            last = *q;
         }
         // The block just placed is an obstacle now.
         let mut placed = Self {

@@ -208,13 +208,12 @@ impl Planner {
     }
 
     /// While the planner waits for a picture: the earliest capture time it will take, ns
-    /// (the last motion's end plus the settle time). `None` while it moves or has finished. A
+    /// (the last motion's end, plus the settle time unless it checks a pick). `None` while it moves or has finished. A
     /// lockstep harness renders a frame only when this is `Some`.
     pub fn wants_frame_after_ns(&self) -> Option<u64> {
         match self.phase {
-            Phase::Observing(_) | Phase::Start => {
-                Some(self.motion_end_ns.saturating_add(self.cfg.tuning.settle_ns))
-            }
+            Phase::Observing(check) => Some(self.earliest_frame_ns(check)),
+            Phase::Start => Some(self.motion_end_ns.saturating_add(self.cfg.tuning.settle_ns)),
             _ => None,
         }
     }
@@ -406,7 +405,7 @@ impl Planner {
         check: Check,
         events: &mut Vec<LogEvent>,
     ) -> Option<PlanOut> {
-        let earliest = self.motion_end_ns.saturating_add(self.cfg.tuning.settle_ns);
+        let earliest = self.earliest_frame_ns(check);
         let fresh = inputs.detections.filter(|d| {
             d.frame_stamp_ns >= earliest && self.last_frame_ns.is_none_or(|t| d.frame_stamp_ns > t)
         });
@@ -462,6 +461,18 @@ impl Planner {
                     return None;
                 }
                 self.decide(now_ns, &q, &scene, events)
+            }
+        }
+    }
+
+    /// The earliest capture time a check takes: the last motion's end, plus the settle time
+    /// unless the check follows a pick (the arm holds the block clear of the board: nothing was
+    /// let go, nothing has to come to rest).
+    fn earliest_frame_ns(&self, check: Check) -> u64 {
+        match check {
+            Check::Pick(_) => self.motion_end_ns,
+            Check::Decide | Check::SetDown | Check::Place(_) => {
+                self.motion_end_ns.saturating_add(self.cfg.tuning.settle_ns)
             }
         }
     }

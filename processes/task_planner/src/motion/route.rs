@@ -13,6 +13,12 @@ use super::{
 };
 use crate::error::MotionError;
 
+/// Links of the upright chain, by the frame they start from: the upper arm (shoulder to elbow),
+/// the forearm (elbow to wrist centre) and the hand (wrist centre to the cup face).
+const UPPER_ARM: usize = 1;
+const FOREARM: usize = 2;
+const HAND: usize = 5;
+
 /// A tilted grip's support must be at least this share of the way below the block (the cosine
 /// of the support's angle off straight down, over the tilt's sine): the servos follow a little
 /// off the plan, and a support at the side lets the block peel.
@@ -156,9 +162,7 @@ impl MotionPlanner<'_> {
     /// Whether the upper arm and the forearm are clear at `q` (the hand and the cup are left
     /// out: they reach down to what the cup touches).
     pub(super) fn links_clear(&self, q: &Joints) -> bool {
-        let probes = self.probes(q, false);
-        // The hand's probes (wrist to cup) come last.
-        probes[..probes.len().saturating_sub(PROBES_PER_LINK)]
+        self.link_probes(q, UPPER_ARM..HAND)
             .iter()
             .all(|p| self.probe_clear(p))
     }
@@ -215,16 +219,16 @@ impl MotionPlanner<'_> {
         })
     }
 
-    /// The points of the arm checked against the blocks: along the upper arm, the forearm and
-    /// the hand, the cup (last of the arm's), and the held block.
-    fn probes(&self, q: &Joints, holding: bool) -> Vec<Probe> {
+    /// Points along the links `links` (link k runs from frame k to frame k + 1 of the upright
+    /// chain), [`PROBES_PER_LINK`] each.
+    fn link_probes(&self, q: &Joints, links: std::ops::Range<usize>) -> Vec<Probe> {
         let frames = self.cfg.arm.fk_frames(FrameSet::Upright, q);
         let origin = |i: usize| {
             let t = frames.frames[i].translation_mm;
             [t.x, t.y, t.z]
         };
         let mut probes = Vec::with_capacity(20);
-        for seg in 1..6 {
+        for seg in links {
             let (p0, p1) = (origin(seg), origin(seg + 1));
             for k in 1..=PROBES_PER_LINK {
                 let t = k as f64 / PROBES_PER_LINK as f64;
@@ -235,8 +239,15 @@ impl MotionPlanner<'_> {
                 });
             }
         }
+        probes
+    }
+
+    /// The points of the arm checked against the blocks along a transit: along the forearm and
+    /// the hand, the cup, and the held block.
+    fn probes(&self, q: &Joints, holding: bool) -> Vec<Probe> {
+        let mut probes = self.link_probes(q, FOREARM..HAND + 1);
         if holding {
-            let cup = frames.gripper();
+            let cup = self.cfg.arm.fk(q);
             let s = self.cfg.block_size_mm;
             let axis = cup.rotation * Vector3::z();
             let c = cup.translation_mm + axis * (0.5 * s);

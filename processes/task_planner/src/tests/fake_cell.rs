@@ -65,6 +65,8 @@ pub struct FakeCell {
     pub offset_next_release: Option<[f64; 2]>,
     /// When the last plan ended, ns (for the stale-detection invariant).
     pub last_motion_end_ns: u64,
+    /// Whether that motion let a block go (its pump went off on the way).
+    pub last_motion_released: bool,
     /// Times the arm or a held block ran into a block.
     pub knocks: usize,
     /// What the first knock was.
@@ -96,6 +98,7 @@ impl FakeCell {
             fail_grasps: 0,
             offset_next_release: None,
             last_motion_end_ns: 0,
+            last_motion_released: false,
             knocks: 0,
             first_knock: None,
             rejects: 0,
@@ -122,9 +125,11 @@ impl FakeCell {
             let t_s = now_ns.saturating_sub(active.start_ns) as f64 / 1e9;
             let sample = active.plan.sample(t_s);
             let done = t_s >= active.plan.duration_s() + self.cfg.lookahead_s;
+            let released = active.plan.pump_events().any(|(_, on)| !on);
             self.q = sample.q_rad;
             self.set_pump(sample.pump_on);
             if done {
+                self.last_motion_released = released;
                 self.active = None;
                 self.last_motion_end_ns = now_ns;
             }

@@ -116,7 +116,8 @@ impl Run {
 
 /// Runs `planner` on `cell` from `t0_ns` until it finishes or `max_s` pass; `hook` sees each
 /// step's outputs and may inject faults. Asserts on every plan that the planner's newest
-/// detection was captured after the last motion ended plus the settle time.
+/// detection was captured after the last motion ended, plus the settle time if that motion let
+/// a block go.
 fn drive(
     planner: &mut Planner,
     cell: &mut FakeCell,
@@ -148,8 +149,9 @@ fn drive(
         if let Some(plan) = &out.plan {
             if !first_plan && cell.last_motion_end_ns > 0 {
                 let d = detections.expect("a decision needs a picture");
+                let margin = if cell.last_motion_released { settle } else { 0 };
                 assert!(
-                    d.frame_stamp_ns >= cell.last_motion_end_ns + settle,
+                    d.frame_stamp_ns >= cell.last_motion_end_ns + margin,
                     "plan {} decided on a frame of {} ns, the last motion ended at {} ns",
                     plan.plan_id,
                     d.frame_stamp_ns,

@@ -416,3 +416,116 @@ fn a_stack_top_read_as_a_colour_seen_twice_is_the_one_that_belongs() {
     let kept = crate::task::reconcile_stack_top(&slots, wrong.clone(), &cfg);
     assert_eq!(kept, wrong);
 }
+
+#[test]
+fn a_column_top_near_the_base_is_not_reached_through_the_column() {
+    let cfg = cfg();
+    let s = cfg.block_size_mm;
+    // Two high, 100 mm from the base axis: the soonest solution is a folded, elbow-down arm
+    // whose elbow sinks into the column (what the planner chose before it probed the upper arm).
+    let top = seen(BlockColor::Black, 5.0, 100.0, 2.0 * s);
+    let observe = [0.0, 0.0, 0.0, 0.0, -std::f64::consts::FRAC_PI_4, 0.0];
+    for q0 in [observe, hold_q(&cfg)] {
+        let Ok(planned) =
+            MotionPlanner::new(&cfg, &scene(vec![top])).pick(&q0, &top, &first_layer(&cfg))
+        else {
+            // No clear approach is an answer too; running the elbow into the column is not.
+            continue;
+        };
+        let knots = planned.plan.knots();
+        let grip = knots.iter().find(|k| k.pump_on).expect("the pump goes on");
+        let frames = cfg
+            .arm
+            .fk_frames(kinematics::FrameSet::Upright, &grip.q_rad);
+        let elbow = frames.frames[2].translation_mm;
+        let beside = (elbow.x - 5.0).hypot(elbow.y - 100.0) > 0.5 * s + 18.0;
+        assert!(
+            beside || elbow.z > 2.0 * s + 9.0,
+            "the elbow at {elbow:?} is in the column"
+        );
+    }
+}
+
+#[test]
+fn a_held_block_is_carried_no_faster_than_the_holding_cap() {
+    let cfg = cfg();
+    let s = cfg.block_size_mm;
+    let q0 = hold_q(&cfg);
+    let block = seen(BlockColor::Black, 40.0, -170.0, s);
+    let planned = MotionPlanner::new(&cfg, &scene(vec![block]))
+        .pick(&q0, &block, &first_layer(&cfg))
+        .expect("a route");
+    let plan = &planned.plan;
+    let mut fast_empty = 0.0_f64;
+    for (segment, pair) in plan.knots().windows(2).enumerate() {
+        let peak = plan.peak_speed_rad_s(segment).expect("a segment");
+        let fastest = peak.iter().copied().fold(0.0, f64::max);
+        if pair[0].pump_on {
+            assert!(
+                fastest <= cfg.tuning.holding_max_rad_s * (1.0 + 1e-9),
+                "segment {segment} carries at {fastest} rad/s"
+            );
+        } else {
+            fast_empty = fast_empty.max(fastest);
+        }
+    }
+    // With the cup empty the arm goes faster than it may carry.
+    assert!(fast_empty > cfg.tuning.holding_max_rad_s, "{fast_empty}");
+}
+
+#[test]
+fn the_seventh_layer_is_placed_from_beside_the_base() {
+    let cfg = cfg();
+    let s = cfg.block_size_mm;
+    let q0 = [0.0, 0.0, 0.0, 0.0, -std::f64::consts::FRAC_PI_4, 0.0];
+    // A block whose soonest carry ends on a side pose near the base's stop: the placement's
+    // straight moves must exist on the branch it arrives on.
+    let violet = seen(BlockColor::Violet, -31.0, -164.0, s);
+    let mut blocks: Vec<_> = (1..=6)
+        .map(|k| {
+            seen(
+                cfg.colors[k - 1],
+                cfg.stack_xy_mm[0],
+                cfg.stack_xy_mm[1],
+                k as f64 * s,
+            )
+        })
+        .collect();
+    blocks.push(violet);
+    let sc = scene(blocks);
+    let dest = Dest {
+        xy_mm: cfg.stack_xy_mm,
+        layer: 7,
+        support_z_mm: 6.0 * s,
+        yaw_rad: 0.0,
+    };
+    let planned = MotionPlanner::new(&cfg, &sc)
+        .pick(&q0, &violet, &dest)
+        .expect("a route to the pre-place pose");
+    MotionPlanner::new(&cfg, &sc)
+        .place(&planned.end_q, &dest)
+        .expect("the placement from there");
+}
+
+#[test]
+fn a_column_standing_in_a_later_slot_of_the_line_is_dug_into_for_a_hidden_colour() {
+    let cfg = cfg();
+    let s = cfg.block_size_mm;
+    let slots = crate::Task::Line.slots(&cfg);
+    // Black in its slot; red hidden under orange, on the last slot's site.
+    let last = slots[7].xy_mm;
+    let sc = scene(vec![
+        seen(BlockColor::Black, slots[0].xy_mm[0], slots[0].xy_mm[1], s),
+        seen(BlockColor::Orange, last[0] + 5.0, last[1], 2.0 * s),
+        seen(BlockColor::Green, 150.0, 100.0, s),
+    ]);
+    let a = assess(&slots, false, &sc, &cfg, 0, &[]);
+    assert_eq!(a.satisfied, 1);
+    match a.decision {
+        Decision::Move(m) => {
+            assert_eq!(m.block.color, BlockColor::Orange);
+            assert_eq!(m.purpose, Purpose::Clear);
+        }
+        other => panic!("{other:?}"),
+    }
+}

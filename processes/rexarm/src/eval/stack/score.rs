@@ -148,13 +148,15 @@ mod tests {
         assert!(c.detail.contains("[red, blue]"), "{}", c.detail);
         let c = check_world(Task::PickStack(colors), &cfg, &colors[..2], &world);
         assert!(c.agrees, "{}", c.detail);
-        // A line along +y through (110, 0): red then blue along it, green far away.
+        // A line along +y through the line's centre: red then blue along it, green far away
+        // (on the other side of the base).
         let line = cfg.tuning.line;
+        let far_x = -line.centre_mm[0];
         let scene = Scene {
             blocks: vec![
                 block(BlockColor::Red, [line.centre_mm[0] + 5.0, -45.0, s / 2.0]),
                 block(BlockColor::Blue, [line.centre_mm[0] - 5.0, 45.0, s / 2.0]),
-                block(BlockColor::Green, [-150.0, 100.0, s / 2.0]),
+                block(BlockColor::Green, [far_x, 100.0, s / 2.0]),
             ],
         };
         let mut world = World::new(&wcfg, &scene).unwrap();

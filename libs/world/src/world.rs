@@ -47,6 +47,8 @@ struct Held {
     velocity: DVec3,
     accel: DVec3,
     load: Option<GripLoad>,
+    /// Whether the block has been off its support since the grip formed.
+    lifted: bool,
 }
 
 /// Groups of a free block: it touches everything.
@@ -284,6 +286,7 @@ impl World {
             velocity: DVec3::ZERO,
             accel: DVec3::ZERO,
             load: None,
+            lifted: false,
         });
         self.push(WorldEvent::Grasped {
             time_s: self.time_s,
@@ -340,8 +343,13 @@ impl World {
         self.held = Some(held);
         // While the block still touches the board or other blocks they carry (part of) it, and
         // the load model, which has the cup carry everything, would judge too early.
-        if self.held_block_touches() {
-            return;
+        if !held.lifted {
+            if self.held_block_touches() {
+                return;
+            }
+            if let Some(h) = self.held.as_mut() {
+                h.lifted = true;
+            }
         }
         if let Some(reason) = load.failure(&self.config.gripper) {
             self.drop_held(held, reason);
@@ -359,11 +367,18 @@ impl World {
             .any(|pair| pair.has_any_active_contact())
     }
 
-    /// After the solver: a held block pushed off its grip (a collision) is lost.
+    /// After the solver: a held block pushed off its grip (a collision) is lost. Not before it
+    /// has first left its support: the cup's lip gives there (`lip_mm`), while the fixed joint
+    /// that stands for the grip would drive the block into the board by the servos' last
+    /// fraction of a millimetre of settling, which the solver answers by turning the block in
+    /// place; once the block is off its support the joint holds it where the grip formed.
     fn check_slip(&mut self) {
         let Some(held) = self.held else {
             return;
         };
+        if self.held_block_touches() {
+            return;
+        }
         let Some(actual) = self.block_pose(held.index) else {
             return;
         };

@@ -210,24 +210,32 @@ impl<'a> MotionPlanner<'a> {
         let lifts = [self.cfg.lift_mm, 0.6 * self.cfg.lift_mm, 25.0, 12.0];
         let mut pairs = Vec::new();
         let mut lift_error = None;
+        // The column the block tops (its footprint up to its top face): the arm's approach
+        // samples next to the block are not checked, so its links are checked against it here.
+        let column = Self {
+            cfg: self.cfg,
+            obstacles: vec![Obstacle {
+                xy: block.xy(),
+                top_z: block.top_mm[2],
+            }],
+        };
         for lift in lifts {
             let above = [grip[0], grip[1], grip[2] + lift];
             match self.vertical_pairs(q0, above, grip, block.yaw_rad, "the block") {
                 Ok(p) => {
-                    // The upper arm and the forearm must clear every block, the one to pick and
-                    // the column under it too, at both ends of the approach (near the base a
-                    // folded arm reaches into them).
+                    // The upper arm and the forearm must clear the block and the column under
+                    // it at both ends of the approach (near the base a folded arm reaches into
+                    // them).
                     pairs = p
                         .into_iter()
-                        .filter(|(a, g)| self.links_clear(a) && self.links_clear(g))
+                        .filter(|(a, g)| column.links_clear(a) && column.links_clear(g))
                         .collect();
                     if !pairs.is_empty() {
                         break;
                     }
                     lift_error = Some(MotionError::Blocked {
                         what: "the block",
-                        detail: "the arm's links would touch the blocks beside or under it"
-                            .to_owned(),
+                        detail: "the arm's links would touch its column".to_owned(),
                     });
                 }
                 Err(e) => lift_error = Some(e),

@@ -63,9 +63,9 @@ const MAX_CUP_AXIS_Z: f64 = 0.1;
 const ARRIVED_S: f64 = 0.05;
 /// Fastest joint speed a side grip is carried at, rad/s (at most the speed limit): the grip
 /// hangs on the cup's lip and its support, and peels under the swing of a fast carry.
-const SIDE_GRIP_MAX_RAD_S: f64 = 1.25;
+const SIDE_GRIP_MAX_RAD_S: f64 = 2.5;
 /// Acceleration bound of a side grip's carry, rad/s² (at most the configured bound).
-const SIDE_GRIP_MAX_ACCEL_RAD_S2: f64 = 15.0;
+const SIDE_GRIP_MAX_ACCEL_RAD_S2: f64 = 25.0;
 /// Cosine of the tilt up to which a top grip needs no support (18 degrees).
 const UPRIGHT_COS: f64 = 0.95;
 

@@ -322,30 +322,7 @@ fn the_last_block_reaches_a_seven_high_tower() {
     let s = cfg.block_size_mm;
     let q0 = hold_q(&cfg);
     let pink = seen(BlockColor::Pink, 76.0, -88.0, s);
-    let mut blocks: Vec<_> = (1..=7)
-        .map(|k| {
-            seen(
-                cfg.colors[k - 1],
-                cfg.stack_xy_mm[0],
-                cfg.stack_xy_mm[1],
-                k as f64 * s,
-            )
-        })
-        .collect();
-    blocks.push(pink);
-    let sc = scene(blocks);
-    let dest = Dest {
-        xy_mm: cfg.stack_xy_mm,
-        layer: 8,
-        support_z_mm: 7.0 * s,
-        yaw_rad: 0.0,
-    };
-    let planned = MotionPlanner::new(&cfg, &sc)
-        .pick(&q0, &pink, &dest)
-        .expect("a route");
-    let placed = MotionPlanner::new(&cfg, &sc)
-        .place(&planned.end_q, &dest)
-        .expect("a route");
+    let placed = tops_the_tower(&cfg, &q0, pink, 7);
     assert!(placed.plan.duration_s() > 0.0);
 }
 
@@ -481,30 +458,7 @@ fn the_seventh_layer_is_placed_from_beside_the_base() {
     // A block whose soonest carry ends on a side pose near the base's stop: the placement's
     // straight moves must exist on the branch it arrives on.
     let violet = seen(BlockColor::Violet, -31.0, -164.0, s);
-    let mut blocks: Vec<_> = (1..=6)
-        .map(|k| {
-            seen(
-                cfg.colors[k - 1],
-                cfg.stack_xy_mm[0],
-                cfg.stack_xy_mm[1],
-                k as f64 * s,
-            )
-        })
-        .collect();
-    blocks.push(violet);
-    let sc = scene(blocks);
-    let dest = Dest {
-        xy_mm: cfg.stack_xy_mm,
-        layer: 7,
-        support_z_mm: 6.0 * s,
-        yaw_rad: 0.0,
-    };
-    let planned = MotionPlanner::new(&cfg, &sc)
-        .pick(&q0, &violet, &dest)
-        .expect("a route to the pre-place pose");
-    MotionPlanner::new(&cfg, &sc)
-        .place(&planned.end_q, &dest)
-        .expect("the placement from there");
+    tops_the_tower(&cfg, &q0, violet, 6);
 }
 
 #[test]
@@ -528,4 +482,33 @@ fn a_column_standing_in_a_later_slot_of_the_line_is_dug_into_for_a_hidden_colour
         }
         other => panic!("{other:?}"),
     }
+}
+
+/// A tower of `layers` at the stack location and `block` beside it: the pick carries it to the
+/// next layer's pre-place pose and the placement sets it down from there.
+fn tops_the_tower(
+    cfg: &PlannerConfig,
+    q0: &Joints,
+    block: Seen,
+    layers: usize,
+) -> crate::motion::Planned {
+    let s = cfg.block_size_mm;
+    let [x, y] = cfg.stack_xy_mm;
+    let mut blocks: Vec<_> = (1..=layers)
+        .map(|k| seen(cfg.colors[k - 1], x, y, k as f64 * s))
+        .collect();
+    blocks.push(block);
+    let sc = scene(blocks);
+    let dest = Dest {
+        xy_mm: cfg.stack_xy_mm,
+        layer: layers as u32 + 1,
+        support_z_mm: layers as f64 * s,
+        yaw_rad: 0.0,
+    };
+    let planned = MotionPlanner::new(cfg, &sc)
+        .pick(q0, &block, &dest)
+        .expect("a route to the pre-place pose");
+    MotionPlanner::new(cfg, &sc)
+        .place(&planned.end_q, &dest)
+        .expect("the placement from there")
 }

@@ -27,6 +27,7 @@ use trajectory::{Plan, Waypoint};
 
 use crate::config::PlannerConfig;
 
+mod carry;
 mod place;
 mod route;
 mod side;
@@ -283,7 +284,13 @@ impl<'a> MotionPlanner<'a> {
                 let mut last = None;
                 for poses in &self.place_options(&q_above, dest)? {
                     let mut leg = Vec::new();
-                    match carrying.arrive(&q_above, poses, &mut leg) {
+                    // The carry there, and the placement from there back to the holding pose.
+                    let attempt = carrying.arrive(&q_above, poses, &mut leg).and_then(|()| {
+                        carrying
+                            .place_from(&poses.pre, dest, Vec::new(), poses)
+                            .map(|_| ())
+                    });
+                    match attempt {
                         Ok(()) => {
                             carry_from = route.len();
                             route.extend(leg);
@@ -613,23 +620,6 @@ impl<'a> MotionPlanner<'a> {
     ) -> Result<Joints, MotionError> {
         self.best(std::slice::from_ref(pose), from, what, 0.0)
             .map(|(q, _, _)| q)
-    }
-
-    /// The solution of one pose where the arm chooses its branch: the front shoulder unless the
-    /// back one is [`BACK_SHOULDER_PENALTY_S`] sooner.
-    fn solve_choosing(
-        &self,
-        pose: &Se3,
-        from: &Joints,
-        what: &'static str,
-    ) -> Result<Joints, MotionError> {
-        self.best(
-            std::slice::from_ref(pose),
-            from,
-            what,
-            BACK_SHOULDER_PENALTY_S,
-        )
-        .map(|(q, _, _)| q)
     }
 }
 

@@ -49,7 +49,16 @@ impl Planner {
         events.push(LogEvent::PickVerified {
             color: m.block.color,
         });
-        match MotionPlanner::with_hidden(&self.cfg, scene, &self.hidden).place(q, &m.dest) {
+        // The block in the cup is seen where it hangs: it is no obstacle to its own placement.
+        let s = self.cfg.block_size_mm;
+        let cup = self.cfg.arm.fk(q);
+        let held = cup.translation_mm + cup.rotation * nalgebra::Vector3::z() * (0.5 * s);
+        let mut scene = scene.clone();
+        scene.blocks.retain(|b| {
+            b.distance_xy([held.x, held.y]) > 0.6 * s
+                || (b.top_mm[2] - 0.5 * s - held.z).abs() > 0.6 * s
+        });
+        match MotionPlanner::with_hidden(&self.cfg, &scene, &self.hidden).place(q, &m.dest) {
             Ok(planned) => {
                 self.step = TaskStep::Placing;
                 self.message = format!("placing {} at layer {}", m.block.color, m.dest.layer);

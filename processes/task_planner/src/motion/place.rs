@@ -57,7 +57,7 @@ impl MotionPlanner<'_> {
 
     /// The rest of a placement once `route` (from `q0`) has brought the held block to the
     /// pre-place pose of `poses`: down, release, back off, and back to the holding pose.
-    fn place_from(
+    pub(super) fn place_from(
         &self,
         q0: &Joints,
         dest: &Dest,

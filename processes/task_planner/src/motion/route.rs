@@ -83,6 +83,18 @@ impl MotionPlanner<'_> {
                                     && self.path_clear(mid, &rb, holding)
                             })
                             .map(|mid| vec![ra, mid, rb])
+                            .or_else(|| {
+                                // A held block turned from the cup down to the cup horizontal:
+                                // tipped toward its support on the way.
+                                holding.then(|| self.staged_carry(&ra, &rb)).flatten().map(
+                                    |stages| {
+                                        let mut via = vec![ra];
+                                        via.extend(stages);
+                                        via.push(rb);
+                                        via
+                                    },
+                                )
+                            })
                     };
                     if let Some(via) = via {
                         route.extend(via.into_iter().map(|q| wp(q, holding)));
@@ -92,6 +104,26 @@ impl MotionPlanner<'_> {
                 (Err(e), _) | (_, Err(e)) => detail = e.to_string(),
             }
             z += 30.0;
+        }
+        // Holding, where `b` cannot be raised: turned on the way from `a`, or from above it.
+        if holding {
+            let high = self.raised(a, ends_z + 30.0).ok();
+            for from in [Some(*a), high].into_iter().flatten() {
+                let moved = from.iter().zip(a).any(|(p, q)| (p - q).abs() > 1e-6);
+                if moved
+                    && !(self.upright_path(a, &from)
+                        && self.path_clear_part(a, &from, true, APPROACH_SKIP..TRANSIT_SAMPLES))
+                {
+                    continue;
+                }
+                if let Some(stages) = self.staged_carry(&from, b) {
+                    if moved {
+                        route.push(wp(from, true));
+                    }
+                    route.extend(stages.into_iter().map(|q| wp(q, true)));
+                    return Ok(());
+                }
+            }
         }
         // Empty-handed: up to the observing pose, turn the base there, and unfold onto `b`.
         if !holding && !self.cfg.tuning.observe_cup_down {

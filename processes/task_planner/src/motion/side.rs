@@ -3,7 +3,7 @@
 
 use std::f64::consts::{FRAC_PI_2, FRAC_PI_3, FRAC_PI_6};
 
-use kinematics::ik::Shoulder;
+use kinematics::ik::{self, Shoulder};
 use kinematics::{Joints, grasp};
 
 use super::{BACK_SHOULDER_PENALTY_S, FOOTPRINT, LINK_RADIUS_MM, MotionPlanner, PlacePoses};
@@ -41,56 +41,73 @@ impl MotionPlanner<'_> {
                 ];
                 grasp::side(p, approach, 0.0)
             };
-            let poses = (|| -> Result<PlacePoses, MotionError> {
-                let q_pre = self.solve_choosing(&at(0.0, pre_up), q0, "side pre-place pose")?;
-                let q_place = self.solve_near(&at(0.0, 0.0), &q_pre, "side placing pose")?;
-                // Back off the face, then up until the hand clears the block just placed (as
-                // high as the arm reaches, backing off further when it cannot rise).
-                let rise = 0.5 * s + self.cfg.tuning.clearance_mm + LINK_RADIUS_MM;
-                let mut error = None;
-                for (back, up) in [(15.0, rise), (30.0, 0.5 * rise), (30.0, 0.0)] {
-                    let retreat = self
-                        .solve_near(&at(back, 0.0), &q_place, "backing off")
-                        .and_then(|qb| {
-                            self.solve_near(&at(back, up), &qb, "rising after backing off")
-                                .map(|qu| vec![qb, qu])
-                        });
-                    let Ok(retreat) = retreat.map_err(|e| error = Some(e)) else {
-                        continue;
-                    };
-                    // The straight moves of the placement must exist on this branch (near the
-                    // base's stops a point of one may only be reached by flipping the wrist).
-                    if let Err(e) = self.straight_chain(&q_pre, &q_place, &retreat) {
-                        error = Some(e);
-                        continue;
-                    }
-                    // The held block comes in beside the stack at the pre-place height and
-                    // slides over it, never over the stack lower down.
-                    let side = 2.0 * FOOTPRINT * s + self.cfg.tuning.clearance_mm;
-                    let entries = [side, -side]
-                        .into_iter()
-                        .filter_map(|off| {
-                            let mut pose = at(0.0, pre_up);
-                            pose.translation_mm.x -= off * sin;
-                            pose.translation_mm.y += off * cos;
-                            self.solve_same_branch(&pose, &q_pre, "entry pose").ok()
-                        })
-                        .collect();
-                    return Ok(PlacePoses {
-                        entries,
-                        pre: q_pre,
-                        place: q_place,
-                        retreat,
+            // Every branch that reaches the pre-place pose: the carry keeps the branch of the
+            // grasp, so the grasp decides which.
+            let pres = match ik::solve(&self.cfg.arm, &at(0.0, pre_up), q0) {
+                Ok(solutions) => solutions.iter().map(|s| s.q_rad).collect::<Vec<_>>(),
+                Err(e) => {
+                    let p = at(0.0, pre_up).position_mm();
+                    last_error = Some(MotionError::Unreachable {
+                        what: "side pre-place pose",
+                        x_mm: p[0],
+                        y_mm: p[1],
+                        z_mm: p[2],
+                        source: e,
                     });
+                    continue;
                 }
-                Err(error.unwrap_or(MotionError::Blocked {
-                    what: "side placement",
-                    detail: "no retreat".to_owned(),
-                }))
-            })();
-            match poses {
-                Ok(p) => options.push(p),
-                Err(e) => last_error = Some(e),
+            };
+            for q_pre in pres {
+                let poses = (|| -> Result<PlacePoses, MotionError> {
+                    let q_place = self.solve_near(&at(0.0, 0.0), &q_pre, "side placing pose")?;
+                    // Back off the face, then up until the hand clears the block just placed (as
+                    // high as the arm reaches, backing off further when it cannot rise).
+                    let rise = 0.5 * s + self.cfg.tuning.clearance_mm + LINK_RADIUS_MM;
+                    let mut error = None;
+                    for (back, up) in [(15.0, rise), (30.0, 0.5 * rise), (30.0, 0.0)] {
+                        let retreat = self
+                            .solve_near(&at(back, 0.0), &q_place, "backing off")
+                            .and_then(|qb| {
+                                self.solve_near(&at(back, up), &qb, "rising after backing off")
+                                    .map(|qu| vec![qb, qu])
+                            });
+                        let Ok(retreat) = retreat.map_err(|e| error = Some(e)) else {
+                            continue;
+                        };
+                        // The straight moves of the placement must exist on this branch (near the
+                        // base's stops a point of one may only be reached by flipping the wrist).
+                        if let Err(e) = self.straight_chain(&q_pre, &q_place, &retreat) {
+                            error = Some(e);
+                            continue;
+                        }
+                        // The held block comes in beside the stack at the pre-place height and
+                        // slides over it, never over the stack lower down.
+                        let side = 2.0 * FOOTPRINT * s + self.cfg.tuning.clearance_mm;
+                        let entries = [side, -side]
+                            .into_iter()
+                            .filter_map(|off| {
+                                let mut pose = at(0.0, pre_up);
+                                pose.translation_mm.x -= off * sin;
+                                pose.translation_mm.y += off * cos;
+                                self.solve_same_branch(&pose, &q_pre, "entry pose").ok()
+                            })
+                            .collect();
+                        return Ok(PlacePoses {
+                            entries,
+                            pre: q_pre,
+                            place: q_place,
+                            retreat,
+                        });
+                    }
+                    Err(error.unwrap_or(MotionError::Blocked {
+                        what: "side placement",
+                        detail: "no retreat".to_owned(),
+                    }))
+                })();
+                match poses {
+                    Ok(p) => options.push(p),
+                    Err(e) => last_error = Some(e),
+                }
             }
         }
         if !options.is_empty() {

@@ -19,7 +19,7 @@ use fake_cell::{FakeBlock, FakeCell};
 /// Simulated step of the test loop, ns (200 Hz, the shell's cycle).
 const DT_NS: u64 = 5_000_000;
 
-fn cfg() -> PlannerConfig {
+pub(crate) fn cfg() -> PlannerConfig {
     let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../config/cell.toml");
     let cell = rt_config::CellConfig::load(path).expect("shipped cell loads");
     PlannerConfig::from_cell(&cell, Tuning::default()).expect("valid")

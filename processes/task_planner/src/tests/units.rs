@@ -512,3 +512,61 @@ fn tops_the_tower(
         .place(&planned.end_q, &dest)
         .expect("the placement from there")
 }
+
+#[test]
+fn a_top_grip_is_turned_into_a_side_grip_on_the_way_tipping_toward_its_support() {
+    let cfg = cfg();
+    let s = cfg.block_size_mm;
+    let q0 = hold_q(&cfg);
+    // Blocks that `eval stack --seed 1` set aside and picked again before their side layer
+    // (no straight joint path from their top grip kept them hanging safely): each is carried
+    // there in one pick now, never tipped off its support.
+    for (x, y, layers) in [(18.0, -197.0, 5), (-50.0, -182.0, 6), (-94.0, 89.0, 3)] {
+        let block = seen(BlockColor::Pink, x, y, s);
+        let [sx, sy] = cfg.stack_xy_mm;
+        let sc = scene(vec![
+            block,
+            seen(BlockColor::Black, sx, sy, f64::from(layers) * s),
+        ]);
+        let dest = Dest {
+            xy_mm: cfg.stack_xy_mm,
+            layer: layers + 1,
+            support_z_mm: f64::from(layers) * s,
+            yaw_rad: 0.0,
+        };
+        let motion = MotionPlanner::new(&cfg, &sc);
+        let carried = motion
+            .pick(&q0, &block, &dest)
+            .unwrap_or_else(|e| panic!("from ({x}, {y}) to layer {}: {e}", layers + 1));
+        let plan = &carried.plan;
+        let (t_on, on) = plan.pump_events().next().expect("pump on");
+        assert!(on);
+        // Every 5 ms of the carry: the cup never points up, and once tipped past 18 degrees it
+        // tips toward its support (cup frame -x, which then bears the block).
+        let mut t_s = t_on;
+        let mut most_tipped: f64 = 0.0;
+        while t_s <= plan.duration_s() {
+            let cup = cfg.arm.fk(&plan.sample(t_s).q_rad);
+            let axis = cup.rotation * nalgebra::Vector3::z();
+            let x_up = (cup.rotation * nalgebra::Vector3::x()).z;
+            let tilt_sin = (1.0 - axis.z * axis.z).max(0.0).sqrt();
+            assert!(
+                axis.z <= 0.1,
+                "({x}, {y}): the cup points up at {t_s:.3} s: {axis:?}"
+            );
+            assert!(
+                axis.z <= -0.95 || x_up >= 0.8 * tilt_sin,
+                "({x}, {y}): tipped off its support at {t_s:.3} s: axis {axis:?}, x up {x_up:.3}"
+            );
+            most_tipped = most_tipped.max(tilt_sin);
+            t_s += 0.005;
+        }
+        assert!(
+            most_tipped > 0.99,
+            "({x}, {y}) ends horizontal: {most_tipped}"
+        );
+        motion
+            .place(&carried.end_q, &dest)
+            .unwrap_or_else(|e| panic!("({x}, {y}): the placement from there: {e}"));
+    }
+}

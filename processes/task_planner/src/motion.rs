@@ -269,9 +269,11 @@ impl<'a> MotionPlanner<'a> {
         // safely all the way (a carry that must flip the arm over is no option).
         let mut error = None;
         let gentle = dest.layer > self.cfg.top_place_layers;
+        // Of every grasp and placement between which the block can be carried, the one whose
+        // pick and placement together take least time.
+        let mut best: Option<(f64, Planned)> = None;
         for (q_above, q_grip) in pairs {
-            let mut carry_from = 0;
-            let attempt = (|| -> Result<Vec<Waypoint>, MotionError> {
+            let approach = (|| -> Result<Vec<Waypoint>, MotionError> {
                 let mut route = Vec::new();
                 without_me.transit(q0, &q_above, false, "to the block", &mut route)?;
                 route.push(wp(q_above, false));
@@ -281,40 +283,40 @@ impl<'a> MotionPlanner<'a> {
                 route.extend(self.straight(&q_above, &q_grip, false, false)?);
                 route.push(wp(q_grip, true));
                 route.extend(self.straight(&q_grip, &q_above, true, true)?);
-                let mut last = None;
-                for poses in &self.place_options(&q_above, dest)? {
-                    let mut leg = Vec::new();
-                    // The carry there, and the placement from there back to the holding pose.
-                    let attempt = carrying.arrive(&q_above, poses, &mut leg).and_then(|()| {
-                        carrying
-                            .place_from(&poses.pre, dest, Vec::new(), poses)
-                            .map(|_| ())
-                    });
-                    match attempt {
-                        Ok(()) => {
-                            carry_from = route.len();
-                            route.extend(leg);
-                            return Ok(route);
-                        }
-                        Err(e) => last = Some(e),
-                    }
-                }
-                Err(last.unwrap_or(MotionError::Blocked {
-                    what: "block to the pre-place pose",
-                    detail: "no placement".to_owned(),
-                }))
+                Ok(route)
             })();
-            match attempt {
-                Ok(route) => {
-                    let slow = if gentle {
-                        carry_from..route.len()
-                    } else {
-                        0..0
-                    };
-                    return self.finish_gentle(q0, false, route, slow);
+            let (route, options) =
+                match approach.and_then(|r| Ok((r, self.place_options(&q_above, dest)?))) {
+                    Ok(found) => found,
+                    Err(e) => {
+                        error = Some(e);
+                        continue;
+                    }
+                };
+            for poses in &options {
+                let mut leg = Vec::new();
+                // The carry there, and the placement from there back to the holding pose.
+                let attempt = carrying.arrive(&q_above, poses, &mut leg).and_then(|()| {
+                    let placed = carrying.place_from(&poses.pre, dest, Vec::new(), poses)?;
+                    let mut full = route.clone();
+                    let carry_from = full.len();
+                    full.extend(leg);
+                    let slow = if gentle { carry_from..full.len() } else { 0..0 };
+                    let picked = self.finish_gentle(q0, false, full, slow)?;
+                    Ok((picked.plan.duration_s() + placed.plan.duration_s(), picked))
+                });
+                match attempt {
+                    Ok((total_s, picked)) => {
+                        if best.as_ref().is_none_or(|(b, _)| total_s < *b) {
+                            best = Some((total_s, picked));
+                        }
+                    }
+                    Err(e) => error = Some(e),
                 }
-                Err(e) => error = Some(e),
             }
+        }
+        if let Some((_, picked)) = best {
+            return Ok(picked);
         }
         Err(error.unwrap_or(MotionError::Blocked {
             what: "the block",

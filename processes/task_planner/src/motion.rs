@@ -96,6 +96,8 @@ struct PlacePoses {
 
 /// A "straight" move keeps the cup this close to the line, mm.
 const STRAIGHT_MM: f64 = 1.0;
+/// A straight move with the cup empty keeps the cup this close to the line, mm.
+const STRAIGHT_EMPTY_MM: f64 = 3.0;
 /// The most any joint turns in a short move (approach, back-off, lift), rad.
 const CONTINUOUS_RAD: f64 = 0.8;
 
@@ -336,13 +338,21 @@ impl<'a> MotionPlanner<'a> {
         pump_at_end: bool,
     ) -> Result<Vec<Waypoint>, MotionError> {
         let mut points = Vec::new();
-        self.straight_into(qa, qb, 3, &mut points)?;
+        self.straight_into(qa, qb, 3, STRAIGHT_MM, &mut points)?;
         let last = points.len().saturating_sub(1);
         Ok(points
             .into_iter()
             .enumerate()
             .map(|(i, q)| wp(q, if i == last { pump_at_end } else { pump_on }))
             .collect())
+    }
+
+    /// Waypoints of a retreat from `qa` to `qb` with the cup empty (it has let go): within
+    /// [`STRAIGHT_EMPTY_MM`] of the straight line.
+    fn retreat_line(&self, qa: &Joints, qb: &Joints) -> Result<Vec<Waypoint>, MotionError> {
+        let mut points = Vec::new();
+        self.straight_into(qa, qb, 3, STRAIGHT_EMPTY_MM, &mut points)?;
+        Ok(points.into_iter().map(|q| wp(q, false)).collect())
     }
 
     /// Whether the straight moves `pre -> place -> retreat[0] -> ...` all exist.
@@ -355,7 +365,7 @@ impl<'a> MotionPlanner<'a> {
         self.straight(pre, place, true, false)?;
         let mut last = place;
         for q in retreat {
-            self.straight(last, q, false, false)?;
+            self.retreat_line(last, q)?;
             last = q;
         }
         Ok(())
@@ -366,6 +376,7 @@ impl<'a> MotionPlanner<'a> {
         qa: &Joints,
         qb: &Joints,
         depth: u32,
+        tolerance_mm: f64,
         out: &mut Vec<Joints>,
     ) -> Result<(), MotionError> {
         let pa = self.cfg.arm.fk(qa);
@@ -378,7 +389,7 @@ impl<'a> MotionPlanner<'a> {
                 (self.cfg.arm.fk(&q).translation_mm - on_line).norm()
             })
             .fold(0.0, f64::max);
-        if deviation <= STRAIGHT_MM {
+        if deviation <= tolerance_mm {
             out.push(*qb);
             return Ok(());
         }
@@ -390,8 +401,8 @@ impl<'a> MotionPlanner<'a> {
         }
         let mid = Se3::new(pa.rotation, (pa.translation_mm + pb.translation_mm) * 0.5);
         let qm = self.solve_near(&mid, qa, "a point of a straight move")?;
-        self.straight_into(qa, &qm, depth - 1, out)?;
-        self.straight_into(&qm, qb, depth - 1, out)
+        self.straight_into(qa, &qm, depth - 1, tolerance_mm, out)?;
+        self.straight_into(&qm, qb, depth - 1, tolerance_mm, out)
     }
 
     /// The IK branch `q` is on (`None` only for joints FK cannot reproduce).

@@ -69,7 +69,7 @@ impl MotionPlanner<'_> {
         let released = route.len();
         let mut last = poses.place;
         for q in &poses.retreat {
-            route.extend(self.straight(&last, q, false, false)?);
+            route.extend(self.retreat_line(&last, q)?);
             last = *q;
         }
         // The block just placed is an obstacle now.

@@ -41,6 +41,9 @@ impl Planner {
         let s = self.cfg.block_size_mm;
         let avoid: Vec<[f64; 2]> = self.slots.iter().map(|sl| sl.xy_mm).collect();
         let hold = motion.to_hold(q, false).ok()?.end_q;
+        // Of the spots from which the block can then be carried to its place, the one where
+        // both picks together take least time.
+        let mut best: Option<(f64, Planned, Move)> = None;
         for xy in scene
             .free_spots(&self.cfg, &avoid)
             .into_iter()
@@ -60,16 +63,19 @@ impl Planner {
                 yaw_rad: 0.0,
                 ..m.block
             };
-            if motion.pick(&hold, &there, &m.dest).is_ok() {
-                let relay = Move {
-                    dest: spot,
-                    purpose: Purpose::Clear,
-                    ..*m
-                };
-                return Some((first, relay));
+            if let Ok(second) = motion.pick(&hold, &there, &m.dest) {
+                let total_s = first.plan.duration_s() + second.plan.duration_s();
+                if best.as_ref().is_none_or(|(b, _, _)| total_s < *b) {
+                    let relay = Move {
+                        dest: spot,
+                        purpose: Purpose::Clear,
+                        ..*m
+                    };
+                    best = Some((total_s, first, relay));
+                }
             }
         }
-        None
+        best.map(|(_, first, relay)| (first, relay))
     }
 }
 

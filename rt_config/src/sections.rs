@@ -40,7 +40,7 @@ impl Default for MotionConfig {
             scaling: Scaling::Cubic,
             lookahead_ms: 80,
             min_speed_rad_s: 0.05,
-            min_segment_ms: 100,
+            min_segment_ms: 60,
             pump_dwell_ms: 300,
             release_dwell_ms: 500,
             max_accel_rad_s2: 30.0,

@@ -4,7 +4,7 @@
 use std::f64::consts::{FRAC_PI_2, FRAC_PI_3, FRAC_PI_6};
 
 use kinematics::ik::{self, Shoulder};
-use kinematics::{Joints, grasp};
+use kinematics::{Joints, Se3, grasp};
 
 use super::{BACK_SHOULDER_PENALTY_S, FOOTPRINT, LINK_RADIUS_MM, MotionPlanner, PlacePoses};
 use crate::error::MotionError;
@@ -58,53 +58,7 @@ impl MotionPlanner<'_> {
                 }
             };
             for q_pre in pres {
-                let poses = (|| -> Result<PlacePoses, MotionError> {
-                    let q_place = self.solve_near(&at(0.0, 0.0), &q_pre, "side placing pose")?;
-                    // Back off the face, then up until the hand clears the block just placed (as
-                    // high as the arm reaches, backing off further when it cannot rise).
-                    let rise = 0.5 * s + self.cfg.tuning.clearance_mm + LINK_RADIUS_MM;
-                    let mut error = None;
-                    for (back, up) in [(15.0, rise), (30.0, 0.5 * rise), (30.0, 0.0)] {
-                        let retreat = self
-                            .solve_near(&at(back, 0.0), &q_place, "backing off")
-                            .and_then(|qb| {
-                                self.solve_near(&at(back, up), &qb, "rising after backing off")
-                                    .map(|qu| vec![qb, qu])
-                            });
-                        let Ok(retreat) = retreat.map_err(|e| error = Some(e)) else {
-                            continue;
-                        };
-                        // The straight moves of the placement must exist on this branch (near the
-                        // base's stops a point of one may only be reached by flipping the wrist).
-                        if let Err(e) = self.straight_chain(&q_pre, &q_place, &retreat) {
-                            error = Some(e);
-                            continue;
-                        }
-                        // The held block comes in beside the stack at the pre-place height and
-                        // slides over it, never over the stack lower down.
-                        let side = 2.0 * FOOTPRINT * s + self.cfg.tuning.clearance_mm;
-                        let entries = [side, -side]
-                            .into_iter()
-                            .filter_map(|off| {
-                                let mut pose = at(0.0, pre_up);
-                                pose.translation_mm.x -= off * sin;
-                                pose.translation_mm.y += off * cos;
-                                self.solve_same_branch(&pose, &q_pre, "entry pose").ok()
-                            })
-                            .collect();
-                        return Ok(PlacePoses {
-                            entries,
-                            pre: q_pre,
-                            place: q_place,
-                            retreat,
-                        });
-                    }
-                    Err(error.unwrap_or(MotionError::Blocked {
-                        what: "side placement",
-                        detail: "no retreat".to_owned(),
-                    }))
-                })();
-                match poses {
+                match self.side_option(&q_pre, &at, approach) {
                     Ok(p) => options.push(p),
                     Err(e) => last_error = Some(e),
                 }
@@ -125,6 +79,63 @@ impl MotionPlanner<'_> {
         Err(last_error.unwrap_or(MotionError::Blocked {
             what: "side placement",
             detail: "no approach".to_owned(),
+        }))
+    }
+
+    /// One side placement from the pre-place pose `q_pre` (on its branch): the placing pose,
+    /// a retreat (back off the face, then up until the hand clears the block just placed, as
+    /// high as the arm reaches, backing off further when it cannot rise) and the entries.
+    /// `at(back_mm, up_mm)` is the cup pose that far off the placing pose.
+    fn side_option(
+        &self,
+        q_pre: &Joints,
+        at: &dyn Fn(f64, f64) -> Se3,
+        approach_rad: f64,
+    ) -> Result<PlacePoses, MotionError> {
+        let s = self.cfg.block_size_mm;
+        let (sin, cos) = approach_rad.sin_cos();
+        let q_place = self.solve_near(&at(0.0, 0.0), q_pre, "side placing pose")?;
+        let rise = 0.5 * s + self.cfg.tuning.clearance_mm + LINK_RADIUS_MM;
+        let mut error = None;
+        for (back, up) in [(15.0, rise), (30.0, 0.5 * rise), (30.0, 0.0)] {
+            let retreat = self
+                .solve_near(&at(back, 0.0), &q_place, "backing off")
+                .and_then(|qb| {
+                    self.solve_near(&at(back, up), &qb, "rising after backing off")
+                        .map(|qu| vec![qb, qu])
+                });
+            let Ok(retreat) = retreat.map_err(|e| error = Some(e)) else {
+                continue;
+            };
+            // The straight moves of the placement must exist on this branch (near the base's
+            // stops a point of one may only be reached by flipping the wrist).
+            if let Err(e) = self.straight_chain(q_pre, &q_place, &retreat) {
+                error = Some(e);
+                continue;
+            }
+            // The held block comes in beside the stack at the pre-place height and slides over
+            // it, never over the stack lower down.
+            let side = 2.0 * FOOTPRINT * s + self.cfg.tuning.clearance_mm;
+            let pre_up = self.cfg.tuning.side_preplace_mm;
+            let entries = [side, -side]
+                .into_iter()
+                .filter_map(|off| {
+                    let mut pose = at(0.0, pre_up);
+                    pose.translation_mm.x -= off * sin;
+                    pose.translation_mm.y += off * cos;
+                    self.solve_same_branch(&pose, q_pre, "entry pose").ok()
+                })
+                .collect();
+            return Ok(PlacePoses {
+                entries,
+                pre: *q_pre,
+                place: q_place,
+                retreat,
+            });
+        }
+        Err(error.unwrap_or(MotionError::Blocked {
+            what: "side placement",
+            detail: "no retreat".to_owned(),
         }))
     }
 }

@@ -6,7 +6,6 @@
 use std::hint::black_box;
 
 use criterion::{BatchSize, Criterion, criterion_group, criterion_main};
-use kinematics::{grasp, ik};
 use shared_types::{ArmMode, ArmStateV1, BlockColor, BlockDetectionsV1, BlockV1};
 use task_planner::motion::MotionPlanner;
 use task_planner::scene::Scene;
@@ -56,8 +55,9 @@ fn detections(frame_stamp_ns: u64) -> BlockDetectionsV1 {
 
 fn bench(c: &mut Criterion) {
     let cfg = cfg();
-    let hold = grasp::top_down(cfg.hold_mm, 0.0);
-    let q = ik::solve(&cfg.arm, &hold, &[0.0; 6]).unwrap().best();
+    // The arm at the observing pose (straight up over its base), where every decision starts.
+    let [shoulder, elbow, wrist1, wrist2] = cfg.tuning.observe_rad;
+    let q = [0.0, shoulder, elbow, wrist1, wrist2, 0.0];
     let state = ArmStateV1 {
         position_rad: q,
         mode: ArmMode::Holding.code(),
@@ -80,7 +80,7 @@ fn bench(c: &mut Criterion) {
             || observing.clone(),
             |mut planner| {
                 let out = planner.step(1_200_000_000, black_box(&inputs));
-                assert!(out.plan.is_some());
+                assert!(out.plan.is_some(), "{:?}", out.events);
                 out
             },
             BatchSize::SmallInput,
@@ -112,8 +112,13 @@ fn bench(c: &mut Criterion) {
         support_z_mm: 5.0 * 35.0,
         ..dest
     };
+    c.bench_function("pick plan (Eq. 13) to a side placement, layer 6", |b| {
+        b.iter(|| motion.pick(black_box(&q), &block, &side).unwrap());
+    });
+    // From where that pick leaves the arm (the pre-place pose).
+    let at_pre = motion.pick(&q, &block, &side).unwrap().end_q;
     c.bench_function("place plan (Eq. 14), side placement, layer 6", |b| {
-        b.iter(|| motion.place(black_box(&q), &side).unwrap());
+        b.iter(|| motion.place(black_box(&at_pre), &side).unwrap());
     });
 }
 

@@ -23,7 +23,7 @@ use std::f64::consts::{FRAC_PI_2, FRAC_PI_4};
 use kinematics::IkError;
 use kinematics::ik::{self, Shoulder};
 use kinematics::{Joints, Se3, grasp};
-use trajectory::{Plan, Waypoint};
+use trajectory::{Plan, TimeScaling, Waypoint};
 
 use crate::config::PlannerConfig;
 
@@ -68,6 +68,8 @@ const ARRIVED_S: f64 = 0.05;
 const SIDE_GRIP_MAX_RAD_S: f64 = 2.5;
 /// Acceleration bound of a side grip's carry, rad/s² (at most the configured bound).
 const SIDE_GRIP_MAX_ACCEL_RAD_S2: f64 = 25.0;
+/// Peak over mean speed of a cubic segment that starts and ends at rest (a quintic's is more).
+const CUBIC_PEAK: f64 = 1.5;
 /// Cosine of the tilt up to which a top grip needs no support (18 degrees).
 const UPRIGHT_COS: f64 = 0.95;
 
@@ -295,7 +297,46 @@ impl<'a> MotionPlanner<'a> {
                         continue;
                     }
                 };
-            for poses in &options {
+            // What the approach takes (the plan's first part, timed alone: every segment of a
+            // cubic plan is timed by itself), and a lower bound on the rest for each placement
+            // (its carry at the carry's speed cap, and the release dwell): a placement that
+            // cannot beat the best found is not planned.
+            let Ok(approach_s) = self
+                .finish_gentle(q0, false, route.clone(), 0..0)
+                .map(|p| p.plan.duration_s())
+            else {
+                continue;
+            };
+            let cap_rad_s = if gentle {
+                SIDE_GRIP_MAX_RAD_S
+            } else {
+                self.cfg.tuning.holding_max_rad_s
+            };
+            // Only segments that start and stop at rest, each timed by itself, give the bound.
+            let stops = matches!(
+                self.cfg.plan_options.scaling,
+                TimeScaling::Cubic | TimeScaling::Quintic
+            );
+            let bound_s = |poses: &PlacePoses| {
+                if !stops {
+                    return 0.0;
+                }
+                let carry_s = poses
+                    .pre
+                    .iter()
+                    .zip(&q_above)
+                    .zip(&self.cfg.limits.max_rad_s)
+                    .map(|((a, b), v)| CUBIC_PEAK * (a - b).abs() / v.min(cap_rad_s))
+                    .fold(0.0, f64::max);
+                approach_s + carry_s + self.cfg.plan_options.release_dwell_s
+            };
+            let mut options: Vec<(f64, &PlacePoses)> =
+                options.iter().map(|p| (bound_s(p), p)).collect();
+            options.sort_by(|a, b| a.0.total_cmp(&b.0));
+            for (lower_s, poses) in options {
+                if best.as_ref().is_some_and(|(b, _)| lower_s >= *b) {
+                    break;
+                }
                 let mut leg = Vec::new();
                 // The carry there, and the placement from there back to the holding pose.
                 let attempt = carrying.arrive(&q_above, poses, &mut leg).and_then(|()| {

@@ -285,6 +285,9 @@ impl<'a> MotionPlanner<'a> {
                 // plan (they follow it a little late, and a cup that seals while the arm still
                 // settles drags the block across the board), then the pump on.
                 route.extend(self.straight(&q_above, &q_grip, false, false)?);
+                // The pause: two of the shortest segments (at least 100 ms; a shorter pause
+                // let a seal drag a block 6 mm in `eval stack --seed 2`).
+                route.push(wp(q_grip, false));
                 route.push(wp(q_grip, true));
                 route.extend(self.straight(&q_grip, &q_above, true, true)?);
                 Ok(route)

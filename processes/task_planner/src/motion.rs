@@ -269,12 +269,11 @@ impl<'a> MotionPlanner<'a> {
             cfg: self.cfg,
             obstacles: without_me.obstacles.clone(),
         };
-        // The soonest grasp and placement between which the block can be carried hanging
-        // safely all the way (a carry that must flip the arm over is no option).
+        // Of every grasp and placement between which the block can be carried hanging safely
+        // all the way (a carry that must flip the arm over is no option), the one whose pick
+        // and placement together take least time.
         let mut error = None;
         let gentle = dest.layer > self.cfg.top_place_layers;
-        // Of every grasp and placement between which the block can be carried, the one whose
-        // pick and placement together take least time.
         let mut best: Option<(f64, Planned)> = None;
         for (q_above, q_grip) in pairs {
             let approach = (|| -> Result<Vec<Waypoint>, MotionError> {
@@ -285,8 +284,8 @@ impl<'a> MotionPlanner<'a> {
                 // plan (they follow it a little late, and a cup that seals while the arm still
                 // settles drags the block across the board), then the pump on.
                 route.extend(self.straight(&q_above, &q_grip, false, false)?);
-                // The pause: two of the shortest segments (at least 100 ms; a shorter pause
-                // let a seal drag a block 6 mm in `eval stack --seed 2`).
+                // The pause: two of the shortest segments (120 ms with the shipped 60 ms
+                // floor; a 60 ms pause let a seal drag a block 6 mm in `eval stack --seed 2`).
                 route.push(wp(q_grip, false));
                 route.push(wp(q_grip, true));
                 route.extend(self.straight(&q_grip, &q_above, true, true)?);

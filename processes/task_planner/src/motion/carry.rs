@@ -6,7 +6,8 @@
 //! the support below are one family: the cup's y axis horizontal, the cup tipped about it by a
 //! tilt from 0 (cup down) to a quarter turn (cup horizontal, support below), turned about the
 //! vertical by a heading. Between two poses of the family the carry goes through poses whose
-//! heading and tilt are interpolated, around the base at the higher end's height.
+//! heading and tilt are interpolated, around the base, each as high as the arm reaches with the
+//! cup tipped so (from the higher end's height down to the lower end's).
 
 use std::f64::consts::{PI, TAU};
 

@@ -303,11 +303,12 @@ impl<'a> MotionPlanner<'a> {
             // cubic plan is timed by itself), and a lower bound on the rest for each placement
             // (its carry at the carry's speed cap, and the release dwell): a placement that
             // cannot beat the best found is not planned.
-            let Ok(approach_s) = self
-                .finish_gentle(q0, false, route.clone(), 0..0)
-                .map(|p| p.plan.duration_s())
-            else {
-                continue;
+            let approach_s = match self.finish_gentle(q0, false, route.clone(), 0..0) {
+                Ok(p) => p.plan.duration_s(),
+                Err(e) => {
+                    error = Some(e);
+                    continue;
+                }
             };
             let cap_rad_s = if gentle {
                 SIDE_GRIP_MAX_RAD_S

@@ -207,9 +207,9 @@ impl Planner {
         self.step
     }
 
-    /// While the planner waits for a picture: the earliest capture time it will take, ns
-    /// (the last motion's end, plus the settle time unless it checks a pick). `None` while it moves or has finished. A
-    /// lockstep harness renders a frame only when this is `Some`.
+    /// While the planner waits for a picture: the earliest capture time it will take, ns (the
+    /// last motion's end, plus the settle time unless it checks a pick). `None` while it moves
+    /// or has finished. A lockstep harness renders a frame only when this is `Some`.
     pub fn wants_frame_after_ns(&self) -> Option<u64> {
         match self.phase {
             Phase::Observing(check) => Some(self.earliest_frame_ns(check)),

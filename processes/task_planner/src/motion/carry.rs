@@ -47,7 +47,7 @@ fn heading_tilt(rotation: &Rotation3<f64>) -> Option<(f64, f64)> {
 }
 
 /// `angle` wrapped into (-pi, pi].
-fn wrap(angle: f64) -> f64 {
+pub(super) fn wrap(angle: f64) -> f64 {
     let a = (angle + PI).rem_euclid(TAU) - PI;
     if a <= -PI { a + TAU } else { a }
 }

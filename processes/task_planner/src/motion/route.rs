@@ -1,17 +1,17 @@
 //! Routes between poses: transits checked against the blocks in view (raised over them where
 //! needed), and the check that a held block hangs safely.
 
-use std::f64::consts::{PI, TAU};
-
 use kinematics::{FrameSet, Joints};
 use nalgebra::Vector3;
 use trajectory::Waypoint;
 
+use super::carry::wrap;
 use super::{
     APPROACH_SKIP, FOOTPRINT, LINK_RADIUS_MM, MAX_CUP_AXIS_Z, MAX_RAISE_MM, MID_RADIUS_MM,
     MotionPlanner, PROBES_PER_LINK, Probe, TRANSIT_SAMPLES, UPRIGHT_COS, wp,
 };
 use crate::error::MotionError;
+use crate::scene::dist;
 
 /// Links of the upright chain, by the frame they start from: the upper arm (shoulder to elbow),
 /// the forearm (elbow to wrist centre) and the hand (wrist centre to the cup face).
@@ -23,7 +23,11 @@ const HAND: usize = 5;
 /// of the support's angle off straight down, over the tilt's sine): the servos follow a little
 /// off the plan, and a support at the side lets the block peel.
 const SUPPORT_BELOW: f64 = 0.85;
-use crate::scene::dist;
+
+/// Whether `a` and `b` are the same joints (to rounding).
+fn same_q(a: &Joints, b: &Joints) -> bool {
+    a.iter().zip(b).all(|(p, q)| (p - q).abs() < 1e-6)
+}
 
 impl MotionPlanner<'_> {
     /// Appends the raised poses a transit from `a` to `b` needs (none when the straight joint
@@ -107,9 +111,10 @@ impl MotionPlanner<'_> {
         }
         // Holding, where `b` cannot be raised: turned on the way from `a`, or from above it.
         if holding {
-            let high = self.raised(a, ends_z + 30.0).ok();
+            // (A raise that cannot rise returns `a` itself: tried once.)
+            let high = self.raised(a, ends_z + 30.0).ok().filter(|h| !same_q(h, a));
             for from in [Some(*a), high].into_iter().flatten() {
-                let moved = from.iter().zip(a).any(|(p, q)| (p - q).abs() > 1e-6);
+                let moved = !same_q(&from, a);
                 if moved
                     && !(self.upright_path(a, &from)
                         && self.path_clear_part(a, &from, true, APPROACH_SKIP..TRANSIT_SAMPLES))
@@ -130,10 +135,9 @@ impl MotionPlanner<'_> {
             let up_a = self.hold_q(a)?;
             let mut up_b = self.hold_q(b)?;
             up_b[5] = up_a[5];
-            let near = |x: &Joints, y: &Joints| x.iter().zip(y).all(|(p, q)| (p - q).abs() < 1e-6);
-            let rise = near(a, &up_a) || self.path_clear(a, &up_a, false);
+            let rise = same_q(a, &up_a) || self.path_clear(a, &up_a, false);
             if rise && self.path_clear(&up_b, b, false) {
-                if !near(a, &up_a) {
+                if !same_q(a, &up_a) {
                     route.push(wp(up_a, false));
                 }
                 route.push(wp(up_b, false));
@@ -149,8 +153,7 @@ impl MotionPlanner<'_> {
         let pa = self.cfg.arm.fk(a).position_mm();
         let pb = self.cfg.arm.fk(b).position_mm();
         let angle_a = pa[1].atan2(pa[0]);
-        let mut turn = pb[1].atan2(pb[0]) - angle_a;
-        turn = (turn + PI).rem_euclid(TAU) - PI;
+        let turn = wrap(pb[1].atan2(pb[0]) - angle_a);
         let angle = angle_a + 0.5 * turn;
         let r = (0.5 * (pa[0].hypot(pa[1]) + pb[0].hypot(pb[1]))).min(MID_RADIUS_MM);
         let mut z = z_mm;

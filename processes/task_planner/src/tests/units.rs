@@ -230,29 +230,17 @@ fn assess_takes_a_misplaced_block_off_and_unstacks_buried_ones() {
     ]);
     let a = assess(&crate::Task::Stack.slots(&cfg), true, &sc, &cfg, 0, &[]);
     assert_eq!(a.satisfied, 1);
-    match a.decision {
-        Decision::Move(m) => {
-            assert_eq!(m.block.color, BlockColor::Orange);
-            assert_eq!(m.purpose, Purpose::Clear);
-            let b = &cfg.buffer;
-            assert!((b.min_x_mm..=b.max_x_mm).contains(&m.dest.xy_mm[0]));
-            assert!((b.min_y_mm..=b.max_y_mm).contains(&m.dest.xy_mm[1]));
-        }
-        other => panic!("{other:?}"),
-    }
+    let m = sets_aside(a.decision, BlockColor::Orange);
+    let b = &cfg.buffer;
+    assert!((b.min_x_mm..=b.max_x_mm).contains(&m.dest.xy_mm[0]));
+    assert!((b.min_y_mm..=b.max_y_mm).contains(&m.dest.xy_mm[1]));
     // Black buried under pink: pink goes aside first.
     let sc = scene(vec![
         seen(BlockColor::Black, 0.0, -150.0, s),
         seen(BlockColor::Pink, 0.0, -150.0, 2.0 * s),
     ]);
     let a = assess(&crate::Task::Stack.slots(&cfg), true, &sc, &cfg, 0, &[]);
-    match a.decision {
-        Decision::Move(m) => {
-            assert_eq!(m.block.color, BlockColor::Pink);
-            assert_eq!(m.purpose, Purpose::Clear);
-        }
-        other => panic!("{other:?}"),
-    }
+    sets_aside(a.decision, BlockColor::Pink);
 }
 
 #[test]
@@ -348,13 +336,7 @@ fn assess_counts_the_layers_hidden_under_the_top_of_the_stack() {
     ]);
     let a = assess(&slots, true, &red_elsewhere, &cfg, 0, &[]);
     assert_eq!(a.satisfied, 1);
-    match a.decision {
-        Decision::Move(m) => {
-            assert_eq!(m.block.color, BlockColor::Orange);
-            assert_eq!(m.purpose, Purpose::Clear);
-        }
-        other => panic!("{other:?}"),
-    }
+    sets_aside(a.decision, BlockColor::Orange);
     // ... but what the planner verified itself still counts.
     assert_eq!(
         assess(&slots, true, &red_elsewhere, &cfg, 2, &[]).satisfied,
@@ -362,13 +344,10 @@ fn assess_counts_the_layers_hidden_under_the_top_of_the_stack() {
     );
     // Nothing on view of the needed colour, a two-high column elsewhere: its top comes off.
     let buried = scene(vec![seen(BlockColor::Pink, 0.0, -150.0, 2.0 * s)]);
-    match assess(&slots, true, &buried, &cfg, 0, &[]).decision {
-        Decision::Move(m) => {
-            assert_eq!(m.block.color, BlockColor::Pink);
-            assert_eq!(m.purpose, Purpose::Clear);
-        }
-        other => panic!("{other:?}"),
-    }
+    sets_aside(
+        assess(&slots, true, &buried, &cfg, 0, &[]).decision,
+        BlockColor::Pink,
+    );
 }
 
 #[test]
@@ -475,13 +454,7 @@ fn a_column_standing_in_a_later_slot_of_the_line_is_dug_into_for_a_hidden_colour
     ]);
     let a = assess(&slots, false, &sc, &cfg, 0, &[]);
     assert_eq!(a.satisfied, 1);
-    match a.decision {
-        Decision::Move(m) => {
-            assert_eq!(m.block.color, BlockColor::Orange);
-            assert_eq!(m.purpose, Purpose::Clear);
-        }
-        other => panic!("{other:?}"),
-    }
+    sets_aside(a.decision, BlockColor::Orange);
 }
 
 /// A tower of `layers` at the stack location and `block` beside it: the pick carries it to the
@@ -568,5 +541,17 @@ fn a_top_grip_is_turned_into_a_side_grip_on_the_way_tipping_toward_its_support()
         motion
             .place(&carried.end_q, &dest)
             .unwrap_or_else(|e| panic!("({x}, {y}): the placement from there: {e}"));
+    }
+}
+
+/// The move `decision` names, which must set a block of `color` aside.
+fn sets_aside(decision: Decision, color: BlockColor) -> crate::task::Move {
+    match decision {
+        Decision::Move(m) => {
+            assert_eq!(m.block.color, color);
+            assert_eq!(m.purpose, Purpose::Clear);
+            m
+        }
+        other => panic!("{other:?}"),
     }
 }

@@ -4,7 +4,7 @@
 use kinematics::Joints;
 use trajectory::Waypoint;
 
-use super::{ARRIVED_S, MotionPlanner, Obstacle, PlacePoses, Planned, wp};
+use super::{ARRIVED_S, MotionPlanner, Obstacle, PlacePoses, Planned, Slow, wp};
 use crate::error::MotionError;
 use crate::task::Dest;
 
@@ -65,6 +65,7 @@ impl MotionPlanner<'_> {
         poses: &PlacePoses,
     ) -> Result<Planned, MotionError> {
         let s = self.cfg.block_size_mm;
+        let lower_from = route.len();
         route.extend(self.straight(&poses.pre, &poses.place, true, false)?);
         let released = route.len();
         let mut last = poses.place;
@@ -129,12 +130,20 @@ impl MotionPlanner<'_> {
         result?;
         route.extend(back);
         route.push(wp(hold, false));
+        // A side grip is gentle until it lets go; a top grip is lowered straight down onto its
+        // layer like a lift.
         let slow = if dest.layer > self.cfg.top_place_layers {
-            0..released
+            Slow {
+                gentle: 0..released,
+                lift: 0..0,
+            }
         } else {
-            0..0
+            Slow {
+                gentle: 0..0,
+                lift: lower_from..released,
+            }
         };
-        self.finish_gentle(q0, true, route, slow)
+        self.finish_gentle(q0, true, route, &slow)
     }
 
     /// Appends the carry from `from` to the pre-place pose: directly, or through the first

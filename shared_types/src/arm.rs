@@ -562,12 +562,12 @@ mod tests {
         );
 
         let mut t = plan(&[0, 10]);
-        t.scaling = 4; // 0..=3 are linear, cubic, quintic, pchip
+        t.scaling = 5; // 0..=4 are linear, cubic, quintic, pchip, trapezoid
         assert!(matches!(
             t.validate(),
             Err(WireError::InvalidEnum {
                 field: "TrajectoryV1.scaling",
-                value: 4,
+                value: 5,
                 ..
             })
         ));

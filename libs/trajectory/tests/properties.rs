@@ -136,6 +136,32 @@ fn times(plan: &Plan) -> impl Iterator<Item = f64> + '_ {
     (0..=steps).map(|i| f64::from(i) * STEP_S - STEP_S)
 }
 
+/// Every joint, sampled 200 times a segment, stays between the segment's end knots and never
+/// turns back.
+fn monotone_between_knots(plan: &Plan) -> Result<(), TestCaseError> {
+    for pair in plan.knots().windows(2) {
+        let mut previous = pair[0].q_rad;
+        for i in 1..=200 {
+            let t_s = pair[0].t_s + (pair[1].t_s - pair[0].t_s) * f64::from(i) / 200.0;
+            let q = plan.sample(t_s).q_rad;
+            for joint in 0..JOINTS {
+                let (a, b) = (pair[0].q_rad[joint], pair[1].q_rad[joint]);
+                prop_assert!(
+                    q[joint] >= a.min(b) - 1e-12 && q[joint] <= a.max(b) + 1e-12,
+                    "joint {joint} leaves [{a}, {b}] at {t_s}: {}",
+                    q[joint]
+                );
+                prop_assert!(
+                    (q[joint] - previous[joint]) * (b - a) >= -1e-24,
+                    "joint {joint} turns back at {t_s}"
+                );
+            }
+            previous = q;
+        }
+    }
+    Ok(())
+}
+
 fn within(speed_rad_s: f64, max_rad_s: f64) -> bool {
     speed_rad_s <= max_rad_s * (1.0 + TOLERANCE)
 }
@@ -310,19 +336,7 @@ proptest! {
                 prop_assert!(gap <= 2.0 * accel[joint] * epsilon_s + 1e-9, "knot {k} joint {joint}: {gap}");
             }
         }
-        for pair in knots.windows(2) {
-            let mut previous = pair[0].q_rad;
-            for i in 1..=200 {
-                let t_s = pair[0].t_s + (pair[1].t_s - pair[0].t_s) * f64::from(i) / 200.0;
-                let q = plan.sample(t_s).q_rad;
-                for joint in 0..JOINTS {
-                    let (a, b) = (pair[0].q_rad[joint], pair[1].q_rad[joint]);
-                    prop_assert!(q[joint] >= a.min(b) - 1e-12 && q[joint] <= a.max(b) + 1e-12);
-                    prop_assert!((q[joint] - previous[joint]) * (b - a) >= -1e-24, "joint {joint} turns back at {t_s}");
-                }
-                previous = q;
-            }
-        }
+        monotone_between_knots(plan)?;
     }
 
     #[test]
@@ -351,20 +365,7 @@ proptest! {
 
     #[test]
     fn trapezoid_joints_stay_between_segment_ends(case in trapezoid_case()) {
-        let plan = &case.plan;
-        for pair in plan.knots().windows(2) {
-            let mut previous = pair[0].q_rad;
-            for i in 1..=200 {
-                let t_s = pair[0].t_s + (pair[1].t_s - pair[0].t_s) * f64::from(i) / 200.0;
-                let q = plan.sample(t_s).q_rad;
-                for joint in 0..JOINTS {
-                    let (a, b) = (pair[0].q_rad[joint], pair[1].q_rad[joint]);
-                    prop_assert!(q[joint] >= a.min(b) - 1e-12 && q[joint] <= a.max(b) + 1e-12, "joint {joint} leaves [{a}, {b}] at {t_s}: {}", q[joint]);
-                    prop_assert!((q[joint] - previous[joint]) * (b - a) >= -1e-24, "joint {joint} turns back at {t_s}");
-                }
-                previous = q;
-            }
-        }
+        monotone_between_knots(&case.plan)?;
     }
 
     #[test]

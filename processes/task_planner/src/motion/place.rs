@@ -65,7 +65,6 @@ impl MotionPlanner<'_> {
         poses: &PlacePoses,
     ) -> Result<Planned, MotionError> {
         let s = self.cfg.block_size_mm;
-        let lower_from = route.len();
         route.extend(self.straight(&poses.pre, &poses.place, true, false)?);
         let released = route.len();
         let mut last = poses.place;
@@ -130,18 +129,16 @@ impl MotionPlanner<'_> {
         result?;
         route.extend(back);
         route.push(wp(hold, false));
-        // A side grip is gentle until it lets go; a top grip is lowered straight down onto its
-        // layer like a lift.
-        let slow = if dest.layer > self.cfg.top_place_layers {
-            Slow {
-                gentle: 0..released,
-                lift: 0..0,
-            }
-        } else {
-            Slow {
-                gentle: 0..0,
-                lift: lower_from..released,
-            }
+        // A side grip is gentle until it lets go. A top grip is lowered at the carry's bound, not
+        // a lift's: lowered at 60 rad/s² the real set (servo loop, virtual cell and camera in
+        // real time) set layers 2 to 6 down 3 to 6 mm off, and the tower's route failed at layer 7.
+        let slow = Slow {
+            gentle: if dest.layer > self.cfg.top_place_layers {
+                0..released
+            } else {
+                0..0
+            },
+            lift: 0..0,
         };
         self.finish_gentle(q0, true, route, &slow)
     }

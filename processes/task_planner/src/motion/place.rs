@@ -65,6 +65,11 @@ impl MotionPlanner<'_> {
         poses: &PlacePoses,
     ) -> Result<Planned, MotionError> {
         let s = self.cfg.block_size_mm;
+        // A pause at the pre-place pose (two of the shortest segments) for the servos to catch up
+        // with the plan before the block goes down: following late they round the corner into
+        // the descent, and the block lands off its slot.
+        route.push(wp(poses.pre, true));
+        route.push(wp(poses.pre, true));
         route.extend(self.straight(&poses.pre, &poses.place, true, false)?);
         let released = route.len();
         let mut last = poses.place;

@@ -26,8 +26,8 @@ pub struct MotionConfig {
     /// Dwell after the pump stops before moving away, ms; at least `gripper.release_delay_ms`.
     pub release_dwell_ms: u32,
     /// Acceleration bound of every joint the planner keeps, rad/s² (a vacuum grip peels under a
-    /// hard jerk; the cubic's ends are where it accelerates most). It bounds every segment that
-    /// starts with the pump on.
+    /// hard swing; a cubic accelerates this hard at its ends, a trapezoid along its ramps). It
+    /// bounds every segment that starts with the pump on.
     pub max_accel_rad_s2: f64,
     /// Acceleration bound of a segment that starts with the pump off (the cup holds nothing),
     /// rad/s²; at least `max_accel_rad_s2`.
@@ -37,14 +37,14 @@ pub struct MotionConfig {
 impl Default for MotionConfig {
     fn default() -> Self {
         Self {
-            scaling: Scaling::Cubic,
-            lookahead_ms: 80,
+            scaling: Scaling::Trapezoid,
+            lookahead_ms: 60,
             min_speed_rad_s: 0.05,
-            min_segment_ms: 60,
+            min_segment_ms: 40,
             pump_dwell_ms: 300,
             release_dwell_ms: 500,
             max_accel_rad_s2: 30.0,
-            max_accel_empty_rad_s2: 80.0,
+            max_accel_empty_rad_s2: 120.0,
         }
     }
 }

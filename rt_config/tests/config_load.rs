@@ -42,13 +42,17 @@ fn the_shipped_config_loads_and_gives_the_seed_arm() {
     assert_eq!(cell.servo_models()[..3], [ServoModel::Mx28; 3]);
     assert_eq!(cell.servo_models()[3..], [ServoModel::Ax12a; 3]);
     assert_eq!(cell.speed_limits_rad_s(), [4.5; JOINTS]);
-    assert_eq!(cell.motion().scaling, Scaling::Cubic);
+    assert_eq!(cell.motion().scaling, Scaling::Trapezoid);
     assert_eq!(
         (
             cell.motion().max_accel_rad_s2,
             cell.motion().max_accel_empty_rad_s2
         ),
-        (30.0, 80.0)
+        (30.0, 120.0)
+    );
+    assert_eq!(
+        (cell.motion().lookahead_ms, cell.motion().min_segment_ms),
+        (60, 40)
     );
     assert_eq!((cell.bus().baud, cell.bus().protocol), (1_000_000, 1));
     assert_eq!(
@@ -165,7 +169,7 @@ fn a_missing_key_with_a_default_takes_it() {
         cell.speed_limits_rad_s()[3],
         rt_config::DEFAULT_MAX_SPEED_RAD_S
     );
-    assert_eq!(cell.motion().scaling, Scaling::Cubic);
+    assert_eq!(cell.motion().scaling, Scaling::Trapezoid);
     assert_eq!(cell.realtime().priority, 80);
 }
 

@@ -107,19 +107,29 @@ pub struct KnotV1 {
     /// Pump state from this knot on: wire bool.
     pub pump_on: u8,
     /// Explicit padding, always zero.
-    pub pad: [u8; 7],
+    pub pad: [u8; 3],
+    /// [`trajectory::Knot::ramp_s`] in ns: how long the segment starting here accelerates, for a
+    /// trapezoid plan; 0 for every other scaling.
+    pub ramp_ns: u32,
 }
 const _: () = assert!(size_of::<KnotV1>() == 64);
 
 impl KnotV1 {
-    /// A knot with zero padding.
+    /// A knot with zero padding and no ramp.
     pub const fn new(t_ns: u64, q_rad: [f64; JOINT_COUNT], pump_on: bool) -> Self {
         Self {
             t_ns,
             q_rad,
             pump_on: pump_on as u8,
-            pad: [0; 7],
+            pad: [0; 3],
+            ramp_ns: 0,
         }
+    }
+
+    /// The same knot with a ramp of `ramp_ns` (a trapezoid plan's).
+    #[must_use]
+    pub const fn with_ramp(self, ramp_ns: u32) -> Self {
+        Self { ramp_ns, ..self }
     }
 
     /// The decoded [`pump_on`](Self::pump_on) field.
@@ -210,8 +220,9 @@ impl TrajectoryV1 {
         Ok(())
     }
 
-    /// Writes `plan` into this sample in place (knot times rounded to whole ns), with its id,
-    /// stamp and sequence number; an error when the plan has more than [`MAX_KNOTS`] knots.
+    /// Writes `plan` into this sample in place (knot times and ramps rounded to whole ns), with its
+    /// id, stamp and sequence number; an error when the plan has more than [`MAX_KNOTS`] knots or a
+    /// ramp longer than `u32::MAX` ns (4.29 s).
     pub fn write_plan(
         &mut self,
         seq: u64,
@@ -233,10 +244,22 @@ impl TrajectoryV1 {
         self.scaling = plan.scaling() as u8;
         self.pad = [0; 3];
         self.knot_count = 0;
-        for knot in knots {
-            // Knot times are finite, non-negative seconds (Plan validates them).
+        for (index, knot) in knots.iter().enumerate() {
+            // Knot times and ramps are finite, non-negative seconds (Plan validates them).
             let t_ns = (knot.t_s * 1e9).round() as u64;
-            self.push_knot(KnotV1::new(t_ns, knot.q_rad, knot.pump_on))?;
+            let ramp_ns = (knot.ramp_s * 1e9).round();
+            if ramp_ns > f64::from(u32::MAX) {
+                return Err(WireError::OutOfRange {
+                    field: "KnotV1.ramp_ns",
+                    index,
+                    value: ramp_ns,
+                    min: 0.0,
+                    max: f64::from(u32::MAX),
+                });
+            }
+            // In range, checked just above.
+            let knot = KnotV1::new(t_ns, knot.q_rad, knot.pump_on).with_ramp(ramp_ns as u32);
+            self.push_knot(knot)?;
         }
         self.knots[knots.len()..].fill(KnotV1::default());
         Ok(())
@@ -362,11 +385,13 @@ mod tests {
                 t_s: 0.0,
                 q_rad: [0.0; JOINT_COUNT],
                 pump_on: false,
+                ramp_s: 0.0,
             },
             trajectory::Knot {
                 t_s: 1.25,
                 q_rad: [0.5; JOINT_COUNT],
                 pump_on: true,
+                ramp_s: 0.0,
             },
         ];
         let quintic = trajectory::Plan::from_knots(&knots, TimeScaling::Quintic).expect("valid");
@@ -383,12 +408,70 @@ mod tests {
     }
 
     #[test]
+    fn a_trapezoid_plan_takes_its_ramps_across_the_wire() {
+        let start = trajectory::Waypoint {
+            q_rad: [0.0; JOINT_COUNT],
+            pump_on: false,
+        };
+        let goal = trajectory::Waypoint {
+            q_rad: [1.0; JOINT_COUNT],
+            pump_on: true,
+        };
+        let limits = trajectory::SpeedLimits::new([2.0; JOINT_COUNT]).expect("limits");
+        let options = trajectory::PlanOptions {
+            scaling: TimeScaling::Trapezoid,
+            max_accel_rad_s2: 10.0,
+            max_accel_empty_rad_s2: 10.0,
+            pump_dwell_s: 0.3,
+            ..trajectory::PlanOptions::default()
+        };
+        let plan = trajectory::Plan::through(&start, &[goal], &limits, &options).expect("plan");
+        // 1 rad at 2 rad/s with 10 rad/s^2 ramps: 0.2 s ramps, then the 0.3 s dwell.
+        assert!((plan.knots()[0].ramp_s - 0.2).abs() < 1e-12);
+        let mut wire = TrajectoryV1::default();
+        wire.write_plan(1, 2, 3, &plan).expect("fits");
+        wire.validate().expect("valid on the wire");
+        assert_eq!(wire.scaling(), Ok(TimeScaling::Trapezoid));
+        let ramps: Vec<u32> = wire
+            .knots()
+            .expect("count")
+            .iter()
+            .map(|k| k.ramp_ns)
+            .collect();
+        assert_eq!(ramps, [200_000_000, 150_000_000, 0]);
+        // A ramp the u32 cannot hold (4.29 s) is refused, naming the knot.
+        let slow = trajectory::SpeedLimits::new([0.01; JOINT_COUNT]).expect("limits");
+        let options = trajectory::PlanOptions {
+            max_accel_rad_s2: 0.001,
+            max_accel_empty_rad_s2: 0.001,
+            ..options
+        };
+        let long = trajectory::Plan::through(&start, &[goal], &slow, &options).expect("plan");
+        assert!(long.knots()[0].ramp_s > 4.3);
+        let err = TrajectoryV1::default()
+            .write_plan(1, 2, 3, &long)
+            .unwrap_err();
+        assert!(
+            matches!(
+                err,
+                WireError::OutOfRange {
+                    field: "KnotV1.ramp_ns",
+                    index: 0,
+                    ..
+                }
+            ),
+            "{err}"
+        );
+    }
+
+    #[test]
     fn a_plan_too_long_for_the_wire_is_refused() {
         let knots: Vec<_> = (0..=MAX_KNOTS)
             .map(|i| trajectory::Knot {
                 t_s: i as f64,
                 q_rad: [0.0; JOINT_COUNT],
                 pump_on: false,
+                ramp_s: 0.0,
             })
             .collect();
         let plan = trajectory::Plan::from_knots(&knots, TimeScaling::Cubic).expect("valid");
@@ -479,12 +562,12 @@ mod tests {
         );
 
         let mut t = plan(&[0, 10]);
-        t.scaling = 4; // 0..=3 are linear, cubic, quintic, pchip
+        t.scaling = 5; // 0..=4 are linear, cubic, quintic, pchip, trapezoid
         assert!(matches!(
             t.validate(),
             Err(WireError::InvalidEnum {
                 field: "TrajectoryV1.scaling",
-                value: 4,
+                value: 5,
                 ..
             })
         ));

@@ -137,9 +137,11 @@ fn a_path_taught_by_hand_is_repeated() {
     let mut repeat = Command::new(binary("rexarm"))
         .current_dir(repo_root())
         .args(["--config", &config, "repeat", taught.to_str().unwrap()])
-        // Replayed at the seed's 2.5 rad/s: at the cell's 4.5 the follower's 80 ms lookahead
-        // rounds the first taught pose off by ~3.4 deg (a known limit of the follower).
-        .args(["--speed-scale", "0.55"])
+        // Replayed at the seed's 2.5 rad/s and with the seed's cubic: the follower's lookahead
+        // rounds a reversal off (a known limit of the follower), at the cell's 4.5 rad/s by
+        // ~3.4 deg, and with the cell's trapezoid, which keeps its speed until the last ramp,
+        // by 3.6 deg even at 2.5 rad/s. The README says to repeat so for a faithful path.
+        .args(["--speed-scale", "0.55", "--scaling", "cubic"])
         .args(["--namespace", &ns])
         .stdin(Stdio::null())
         .stderr(Stdio::piped())

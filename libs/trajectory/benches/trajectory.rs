@@ -49,7 +49,11 @@ fn bench_through(c: &mut Criterion) {
     // The 16 waypoints of the 20-knot plan, timed by each scaling, with the cell's acceleration
     // bounds: Pchip's timing is iterative, the others' closed-form.
     let waypoints: Vec<Waypoint> = (1..=16).map(waypoint).collect();
-    for scaling in [TimeScaling::Cubic, TimeScaling::Pchip] {
+    for scaling in [
+        TimeScaling::Cubic,
+        TimeScaling::Pchip,
+        TimeScaling::Trapezoid,
+    ] {
         let options = PlanOptions {
             scaling,
             max_accel_rad_s2: 30.0,
@@ -63,13 +67,68 @@ fn bench_through(c: &mut Criterion) {
     }
 }
 
+/// The plan of `waypoints` timed by `scaling` with the cell's acceleration bounds (30 rad/s² with
+/// the pump on, 80 without).
+fn bounded_plan(waypoints: &[Waypoint], scaling: TimeScaling) -> Plan {
+    let limits = SpeedLimits::new([2.5; JOINTS]).unwrap();
+    let options = PlanOptions {
+        scaling,
+        pump_dwell_s: 0.3,
+        release_dwell_s: 0.5,
+        max_accel_rad_s2: 30.0,
+        max_accel_empty_rad_s2: 80.0,
+        ..PlanOptions::default()
+    };
+    Plan::through(&waypoint(0), waypoints, &limits, &options).unwrap()
+}
+
+/// Prints, once, the total duration of each scaling over the synthetic waypoints relative to
+/// cubic, with and without the acceleration bounds: a figure, not a timing.
+fn print_duration_ratios() {
+    for count in [5, 16] {
+        let waypoints: Vec<Waypoint> = (1..=count).map(waypoint).collect();
+        let unbounded = |scaling| {
+            let limits = SpeedLimits::new([2.5; JOINTS]).unwrap();
+            let options = PlanOptions {
+                scaling,
+                pump_dwell_s: 0.3,
+                release_dwell_s: 0.5,
+                ..PlanOptions::default()
+            };
+            Plan::through(&waypoint(0), &waypoints, &limits, &options)
+                .unwrap()
+                .duration_s()
+        };
+        let bounded = |scaling| bounded_plan(&waypoints, scaling).duration_s();
+        let (cubic, cubic_bounded) = (unbounded(TimeScaling::Cubic), bounded(TimeScaling::Cubic));
+        for scaling in [TimeScaling::Trapezoid, TimeScaling::Pchip] {
+            eprintln!(
+                "duration {scaling}/cubic, {count} waypoints: {:.3} unbounded ({:.3} s / {:.3} s), \
+                 {:.3} with 30/80 rad/s² ({:.3} s / {:.3} s)",
+                unbounded(scaling) / cubic,
+                unbounded(scaling),
+                cubic,
+                bounded(scaling) / cubic_bounded,
+                bounded(scaling),
+                cubic_bounded,
+            );
+        }
+    }
+}
+
 fn bench_sample(c: &mut Criterion) {
+    print_duration_ratios();
     let cubic = plan_20_knots();
     // The same knots blended: the cost of computing the knot velocities on the fly.
     let pchip = Plan::from_knots(cubic.knots(), TimeScaling::Pchip).unwrap();
+    // The same waypoints timed as trapezoids (with the bounds, so that every ramp is longer than 0).
+    let waypoints: Vec<Waypoint> = (1..=16).map(waypoint).collect();
+    let trapezoid = bounded_plan(&waypoints, TimeScaling::Trapezoid);
+    assert_eq!(trapezoid.knots().len(), 20);
     for (name, plan) in [
         ("Plan::sample 20 knots", &cubic),
         ("Plan::sample 20 knots pchip", &pchip),
+        ("Plan::sample 20 knots trapezoid", &trapezoid),
     ] {
         // Walk the whole plan at 1 kHz, as the servo loop does, so every segment is hit.
         let ticks = (plan.duration_s() * 1000.0) as u32;
@@ -92,6 +151,16 @@ fn bench_command(c: &mut Criterion) {
         b.iter(|| {
             tick = (tick + 1) % ticks;
             lookahead.command(black_box(&plan), black_box(f64::from(tick) * 1e-3))
+        })
+    });
+    // The same with the catch-up speed, the arm 50 ms behind the plan.
+    let mut tick = 0;
+    c.bench_function("Lookahead::command_toward 20 knots", |b| {
+        b.iter(|| {
+            tick = (tick + 1) % ticks;
+            let t_s = f64::from(tick) * 1e-3;
+            let present = plan.sample(t_s - 0.05).q_rad;
+            lookahead.command_toward(black_box(&plan), black_box(t_s), black_box(&present))
         })
     });
 }

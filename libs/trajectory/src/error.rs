@@ -16,6 +16,22 @@ pub enum PlanError {
     /// `Plan::from_knots` was given no knot.
     #[error("no knots: a plan needs at least one knot")]
     NoKnots,
+    /// A knot's ramp is negative, not finite, longer than half its segment (trapezoid), or set on
+    /// a plan of another scaling (or on the last knot).
+    #[error(
+        "knot {knot} ramp {ramp_s} s: half its segment is {half_segment_s} s, and a {scaling} plan \
+         takes a ramp of 0 to that if trapezoid, else none"
+    )]
+    BadRamp {
+        /// Index of the knot.
+        knot: usize,
+        /// The ramp received, seconds.
+        ramp_s: f64,
+        /// Half of the segment starting at the knot (0 for the last), seconds.
+        half_segment_s: f64,
+        /// The plan's scaling.
+        scaling: crate::TimeScaling,
+    },
     /// A joint of the start waypoint is NaN or infinite.
     #[error("start joint {joint} is not finite: {value} rad")]
     NonFiniteStart {

@@ -48,7 +48,7 @@ mod scaling;
 pub use error::{LookaheadError, PlanError, SpeedLimitError};
 pub use lookahead::{Lookahead, ServoCommand};
 pub use plan::{Knot, Plan, PlanOptions, Sample, SpeedLimits, Waypoint};
-pub use scaling::{TimeScaling, UnknownTimeScaling};
+pub use scaling::{TimeScaling, UnknownTimeScaling, trapezoid_shape};
 
 /// Number of joints of the Rexarm.
 pub const JOINTS: usize = 6;

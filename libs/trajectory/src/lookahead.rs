@@ -117,8 +117,8 @@ impl Lookahead {
     /// use trajectory::{Knot, Lookahead, Plan, TimeScaling};
     ///
     /// let knots = [
-    ///     Knot { t_s: 0.0, q_rad: [0.0; 6], pump_on: false },
-    ///     Knot { t_s: 2.0, q_rad: [1.0; 6], pump_on: false },
+    ///     Knot { t_s: 0.0, q_rad: [0.0; 6], pump_on: false, ramp_s: 0.0 },
+    ///     Knot { t_s: 2.0, q_rad: [1.0; 6], pump_on: false, ramp_s: 0.0 },
     /// ];
     /// let plan = Plan::from_knots(&knots, TimeScaling::Cubic)?;
     /// let lookahead = Lookahead::new(0.5, [0.05; 6], [4.0; 6])?;
@@ -152,6 +152,84 @@ impl Lookahead {
     }
 }
 
+impl Lookahead {
+    /// [`command`](Self::command), with the moving speed raised where the arm has fallen behind:
+    /// per joint at least `|goal - present| / lookahead_s` (still clamped to `[min, max]`), the
+    /// speed that would close the gap to the goal in one lookahead.
+    ///
+    /// Following the plan's own speed alone, a servo that lags (the P controller needs an error to
+    /// move, and the bus reads and writes each take a cycle) never makes the lag up: near a stop the
+    /// plan's speed falls to the minimum while the servo is still short of the goal, and it crawls
+    /// the rest of the way. On time, `|goal - present|` is the distance the plan covers in the next
+    /// lookahead: at constant or falling speed that is at most the plan's speed times the
+    /// lookahead, so nothing changes; while the plan accelerates it is the mean speed over the next
+    /// lookahead, a little above the present one (and never above the speed at the window's end),
+    /// which starts the servo a step ahead of the plan's ramp. Past the plan's end it is what
+    /// closes the last gap. With a lookahead of 0 it is
+    /// [`command`](Self::command). `present_rad` is the latest reading of each joint.
+    ///
+    /// The gap to the goal, not the lag behind the plan's present position, is the measure: the
+    /// readings come round robin, one joint a cycle, so a lag measured against the plan's present
+    /// position saws by the distance a joint moves between its readings, and a speed fed back
+    /// from it shakes the cup at that rate (`eval stack` dropped blocks by the dozen). Against
+    /// the gap of a whole lookahead the same saw is a small share, and only matters where the
+    /// arm has fallen behind by more than it. Taking the window's surplus off while the plan
+    /// speeds up (so a move from rest starts from rest) was tried too and dropped blocks by the
+    /// dozen: the servo then falls behind on every ramp and the catch-up comes mid-move.
+    ///
+    /// ```
+    /// use trajectory::{Knot, Lookahead, Plan, TimeScaling};
+    ///
+    /// let knots = [
+    ///     Knot { t_s: 0.0, q_rad: [0.0; 6], pump_on: false, ramp_s: 0.0 },
+    ///     Knot { t_s: 1.0, q_rad: [1.0; 6], pump_on: false, ramp_s: 0.0 },
+    /// ];
+    /// let plan = Plan::from_knots(&knots, TimeScaling::Cubic)?;
+    /// let lookahead = Lookahead::new(0.1, [0.05; 6], [4.0; 6])?;
+    ///
+    /// // Past the end, 0.2 rad short of the last knot: 2 rad/s, not the minimum.
+    /// let late = lookahead.command_toward(&plan, 1.0, &[0.8; 6]);
+    /// assert!(late.speed_rad_s.iter().all(|v| (v - 2.0).abs() < 1e-9));
+    /// // On time it is the plain command.
+    /// let on_time = plan.sample(0.5).q_rad;
+    /// let lag_free = lookahead.command_toward(&plan, 0.5, &on_time);
+    /// assert_eq!(lag_free.goal_rad, lookahead.command(&plan, 0.5).goal_rad);
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
+    /// ```
+    #[must_use]
+    pub fn command_toward(&self, plan: &Plan, t_s: f64, present_rad: &Joints) -> ServoCommand {
+        let mut command = self.command(plan, t_s);
+        command.speed_rad_s =
+            self.catch_up_rad_s(&command.goal_rad, present_rad, &command.speed_rad_s);
+        command
+    }
+
+    /// `speed_rad_s` raised per joint to `|goal - present| / lookahead_s` and clamped to
+    /// `[min, max]` (unchanged with a lookahead of 0): the moving speed toward a goal held still,
+    /// as at the end of a plan.
+    #[must_use]
+    pub fn catch_up_rad_s(
+        &self,
+        goal_rad: &Joints,
+        present_rad: &Joints,
+        speed_rad_s: &Joints,
+    ) -> Joints {
+        let mut out = *speed_rad_s;
+        if self.lookahead_s <= 0.0 {
+            return out;
+        }
+        for (joint, speed) in out.iter_mut().enumerate() {
+            let gap_rad_s = (goal_rad[joint] - present_rad[joint]).abs() / self.lookahead_s;
+            // NaN (a bad reading) keeps the plan's speed: `max` ignores it.
+            *speed = speed
+                .max(gap_rad_s)
+                .max(self.min_speed_rad_s[joint])
+                .min(self.max_speed_rad_s[joint]);
+        }
+        out
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -163,16 +241,19 @@ mod tests {
                 t_s: 0.0,
                 q_rad: [0.0; JOINTS],
                 pump_on: false,
+                ramp_s: 0.0,
             },
             Knot {
                 t_s: 1.0,
                 q_rad: [1.0, -1.0, 2.0, 0.0, 0.5, -0.5],
                 pump_on: true,
+                ramp_s: 0.0,
             },
             Knot {
                 t_s: 2.0,
                 q_rad: [1.0, -1.0, 2.0, 0.0, 0.5, -0.5],
                 pump_on: false,
+                ramp_s: 0.0,
             },
         ];
         Plan::from_knots(&knots, scaling).expect("valid knots")
@@ -300,5 +381,183 @@ mod tests {
             Lookahead::new(0.1, [0.5; JOINTS], [0.5; JOINTS]).expect("min = max is valid");
         let command = sampler.command(&ramp(TimeScaling::Cubic), 0.5);
         assert_eq!(command.speed_rad_s, [0.5; JOINTS]);
+    }
+
+    /// A single trapezoid move of 1 rad on joint 0 (and -0.5 rad on joint 1) at 1 rad/s and
+    /// 2 rad/s²: 0.5 s ramps and 0.5 s of cruise.
+    fn trapezoid() -> Plan {
+        let start = crate::Waypoint {
+            q_rad: [0.0; JOINTS],
+            pump_on: false,
+        };
+        let goal = crate::Waypoint {
+            q_rad: [1.0, -0.5, 0.0, 0.0, 0.0, 0.0],
+            pump_on: false,
+        };
+        let options = crate::PlanOptions {
+            scaling: TimeScaling::Trapezoid,
+            max_accel_rad_s2: 2.0,
+            max_accel_empty_rad_s2: 2.0,
+            ..crate::PlanOptions::default()
+        };
+        let limits = crate::SpeedLimits::new([1.0; JOINTS]).expect("valid limits");
+        let plan = Plan::through(&start, &[goal], &limits, &options).expect("valid plan");
+        assert_eq!(plan.duration_s(), 1.5);
+        assert_eq!(plan.knots()[0].ramp_s, 0.5);
+        plan
+    }
+
+    #[test]
+    fn command_toward_on_time_is_the_command_on_the_cruise_and_the_deceleration() {
+        let plan = trapezoid();
+        let sampler = lookahead(0.1);
+        // Cruise 0.5 .. 1.0 s (the window [t, t + 0.1] inside it), then the deceleration and the
+        // end: the distance to the goal over one lookahead is at most the present speed.
+        for t_s in [0.5, 0.6, 0.75, 0.9, 1.0, 1.2, 1.45, 1.5, 2.0] {
+            let on_time = plan.sample(t_s).q_rad;
+            let plain = sampler.command(&plan, t_s);
+            let toward = sampler.command_toward(&plan, t_s, &on_time);
+            assert_eq!(toward.goal_rad, plain.goal_rad, "t = {t_s}");
+            assert_eq!(toward.pump_on, plain.pump_on, "t = {t_s}");
+            for joint in 0..JOINTS {
+                let (a, b) = (toward.speed_rad_s[joint], plain.speed_rad_s[joint]);
+                assert!(
+                    (a - b).abs() <= 1e-12 * b,
+                    "t = {t_s} joint {joint}: {a} vs {b}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn command_toward_on_time_while_accelerating_is_the_mean_speed_of_the_window() {
+        // On the ramp the goal one lookahead ahead is further than the present speed covers: the
+        // speed becomes the mean over the window, between the speeds at its two ends.
+        let plan = trapezoid();
+        let sampler = lookahead(0.1);
+        for t_s in [0.0, 0.1, 0.25, 0.39] {
+            let on_time = plan.sample(t_s).q_rad;
+            let toward = sampler.command_toward(&plan, t_s, &on_time);
+            let (now, then) = (plan.sample(t_s), plan.sample(t_s + 0.1));
+            for joint in 0..2 {
+                let mean = (then.q_rad[joint] - now.q_rad[joint]).abs() / 0.1;
+                let speed = toward.speed_rad_s[joint];
+                assert_eq!(speed, mean.max(0.1), "t = {t_s} joint {joint}");
+                assert!(
+                    speed >= now.qd_rad_s[joint].abs(),
+                    "t = {t_s} joint {joint}"
+                );
+                assert!(speed <= then.qd_rad_s[joint].abs().max(0.1), "t = {t_s}");
+            }
+        }
+    }
+
+    #[test]
+    fn command_toward_late_raises_the_speed_to_close_the_gap() {
+        let plan = ramp(TimeScaling::Cubic);
+        let sampler = lookahead(0.25);
+        // Past the end, with the goal the last knot [1, -1, 2, 0, 0.5, -0.5].
+        let present = [0.9, -0.8, 1.0, 0.0, 0.5, -0.49];
+        let command = sampler.command_toward(&plan, 2.5, &present);
+        assert_eq!(command.goal_rad, plan.knots()[2].q_rad);
+        let expected = [0.4, 0.8, 1.8, 0.1, 0.1, 0.1];
+        for (joint, (speed, want)) in command.speed_rad_s.iter().zip(expected).enumerate() {
+            assert!((speed - want).abs() < 1e-12, "joint {joint}: {speed}");
+        }
+        // Behind mid-move: the plan's speed is kept where it is the larger.
+        let on_time = plan.sample(0.5);
+        let mut behind = on_time.q_rad;
+        behind[0] -= 0.3;
+        let plain = sampler.command(&plan, 0.5);
+        let command = sampler.command_toward(&plan, 0.5, &behind);
+        let gap = (plain.goal_rad[0] - behind[0]) / 0.25;
+        assert!(gap > plain.speed_rad_s[0]);
+        assert!((command.speed_rad_s[0] - gap.min(1.8)).abs() < 1e-12);
+        assert_eq!(command.speed_rad_s[1..], plain.speed_rad_s[1..]);
+    }
+
+    #[test]
+    fn command_toward_clamps_to_the_maximum_and_counts_overshoot() {
+        let plan = ramp(TimeScaling::Quintic);
+        let sampler = lookahead(0.1);
+        let goal = plan.knots()[2].q_rad;
+        // Far behind: every joint capped at 1.8 rad/s. Past the goal: the gap counts the same.
+        let far: Joints = std::array::from_fn(|joint| goal[joint] - 3.0);
+        let over: Joints = std::array::from_fn(|joint| goal[joint] + 0.05);
+        assert_eq!(
+            sampler.command_toward(&plan, 3.0, &far).speed_rad_s,
+            [1.8; JOINTS]
+        );
+        for speed in sampler.command_toward(&plan, 3.0, &over).speed_rad_s {
+            assert!((speed - 0.5).abs() < 1e-12, "{speed}");
+        }
+        // At the goal: the minimum, as `command` gives.
+        assert_eq!(
+            sampler.command_toward(&plan, 3.0, &goal).speed_rad_s,
+            [0.1; JOINTS]
+        );
+    }
+
+    #[test]
+    fn command_toward_with_no_lookahead_is_the_command() {
+        let sampler = lookahead(0.0);
+        for scaling in TimeScaling::ALL {
+            let plan = ramp(scaling);
+            for t_s in [0.0, 0.3, 0.5, 1.2, 3.0] {
+                let far = [5.0, -5.0, 5.0, -5.0, 5.0, -5.0];
+                assert_eq!(
+                    sampler.command_toward(&plan, t_s, &far),
+                    sampler.command(&plan, t_s),
+                    "{scaling} t = {t_s}"
+                );
+            }
+        }
+        let speed = [0.3; JOINTS];
+        assert_eq!(
+            sampler.catch_up_rad_s(&[1.0; JOINTS], &[0.0; JOINTS], &speed),
+            speed
+        );
+    }
+
+    #[test]
+    fn a_nan_reading_keeps_the_plan_speed() {
+        let plan = ramp(TimeScaling::Cubic);
+        let sampler = lookahead(0.25);
+        let mut present = plan.knots()[2].q_rad.map(|q| q - 0.2);
+        present[0] = f64::NAN;
+        present[4] = f64::INFINITY;
+        let plain = sampler.command(&plan, 0.5);
+        let command = sampler.command_toward(&plan, 0.5, &present);
+        // Mid-move joint 0 runs at 1.5 rad/s, below the 1.8 maximum: kept as it is.
+        assert_eq!(plain.speed_rad_s[0], 1.5);
+        assert_eq!(command.speed_rad_s[0], 1.5);
+        // An infinite reading is an infinite gap: the maximum, never more.
+        assert_eq!(command.speed_rad_s[4], 1.8);
+        for speed in command.speed_rad_s {
+            assert!(speed.is_finite() && (0.1..=1.8).contains(&speed), "{speed}");
+        }
+        // Past the end, a NaN joint stays at the minimum (the plan is at rest there).
+        let late = sampler.command_toward(&plan, 5.0, &present);
+        assert_eq!(late.speed_rad_s[0], 0.1);
+    }
+
+    #[test]
+    fn catch_up_is_the_gap_over_the_lookahead_within_min_and_max() {
+        let sampler = lookahead(0.5);
+        let goal = [1.0, 1.0, 1.0, 1.0, -1.0, 0.0];
+        let present = [0.9, 0.0, 1.0, 1.02, -0.7, 10.0];
+        let speed = [0.3, 0.3, 0.3, 0.01, 0.3, 0.3];
+        let out = sampler.catch_up_rad_s(&goal, &present, &speed);
+        // 0.2 < 0.3 keeps 0.3; 2.0 capped to 1.8; 0 keeps 0.3; below min raised to 0.1;
+        // 0.6; 20 capped.
+        let expected = [0.3, 1.8, 0.3, 0.1, 0.6, 1.8];
+        for joint in 0..JOINTS {
+            assert!(
+                (out[joint] - expected[joint]).abs() < 1e-12,
+                "joint {joint}: {} vs {}",
+                out[joint],
+                expected[joint]
+            );
+        }
     }
 }

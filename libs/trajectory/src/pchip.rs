@@ -74,6 +74,23 @@ pub(crate) fn segment_peaks(
     let duration_s = to.t_s - from.t_s;
     let mut speed_rad_s = [0.0; JOINTS];
     let mut accel_rad_s2 = [0.0; JOINTS];
+    if scaling == TimeScaling::Trapezoid {
+        // Cruise |Δq| / (T - r) and ramps |Δq| / (r (T - r)); a ramp of 0 steps the speed.
+        let ramp_s = from.ramp_s.clamp(0.0, 0.5 * duration_s);
+        let cruise_s = duration_s - ramp_s;
+        for joint in 0..JOINTS {
+            let dq_rad = (to.q_rad[joint] - from.q_rad[joint]).abs();
+            speed_rad_s[joint] = dq_rad / cruise_s;
+            accel_rad_s2[joint] = if dq_rad == 0.0 {
+                0.0
+            } else if ramp_s > 0.0 {
+                dq_rad / (ramp_s * cruise_s)
+            } else {
+                f64::INFINITY
+            };
+        }
+        return (speed_rad_s, accel_rad_s2);
+    }
     for joint in 0..JOINTS {
         let dq_rad = to.q_rad[joint] - from.q_rad[joint];
         let (m0, m1) = (d0_rad_s[joint], d1_rad_s[joint]);

@@ -40,6 +40,10 @@ pub struct Knot {
     pub q_rad: Joints,
     /// Pump state from this knot's time until the next knot.
     pub pump_on: bool,
+    /// [`TimeScaling::Trapezoid`] only: how long the segment that starts at this knot accelerates
+    /// (and, at its end, decelerates), seconds, at most half the segment. 0 for every other
+    /// scaling and for the last knot.
+    pub ramp_s: f64,
 }
 
 /// The state of a plan at one instant.
@@ -236,11 +240,13 @@ impl Plan {
             return Err(PlanError::NoWaypoints);
         }
         let pchip = options.scaling == TimeScaling::Pchip;
+        let trapezoid = options.scaling == TimeScaling::Trapezoid;
         let peak = options.scaling.peak_rate();
         let mut last = Knot {
             t_s: 0.0,
             q_rad: start.q_rad,
             pump_on: start.pump_on,
+            ramp_s: 0.0,
         };
         let mut knots = Vec::with_capacity(1 + 2 * waypoints.len());
         knots.push(last);
@@ -254,16 +260,29 @@ impl Plan {
                     value,
                 });
             }
+            let bound_rad_s2 = options.accel_bound_rad_s2(last.pump_on);
             let move_s = if pchip {
                 // The mean speed of a segment is at most its peak: a lower bound, that
                 // `pchip::timing::fit` then stretches.
                 move_duration_s(&last.q_rad, &waypoint.q_rad, limits, 1.0)
+            } else if trapezoid {
+                let (move_s, ramp_s) = trapezoid_timing(
+                    &last.q_rad,
+                    &waypoint.q_rad,
+                    limits,
+                    bound_rad_s2,
+                    options.min_segment_s,
+                );
+                if let Some(previous) = knots.last_mut() {
+                    previous.ramp_s = ramp_s;
+                }
+                move_s
             } else {
                 move_duration_s(&last.q_rad, &waypoint.q_rad, limits, peak).max(accel_duration_s(
                     &last.q_rad,
                     &waypoint.q_rad,
                     options.scaling,
-                    options.accel_bound_rad_s2(last.pump_on),
+                    bound_rad_s2,
                 ))
             }
             .max(options.min_segment_s);
@@ -272,6 +291,7 @@ impl Plan {
                 t_s: advance(last.t_s, move_s),
                 q_rad: waypoint.q_rad,
                 pump_on: waypoint.pump_on,
+                ramp_s: 0.0,
             };
             knots.push(last);
             durations_s.push(move_s);
@@ -282,6 +302,12 @@ impl Plan {
             };
             if pump_changes && dwell_s > 0.0 {
                 let hold_s = dwell_s.max(options.min_segment_s);
+                if trapezoid {
+                    // Nothing moves: any ramp fits; half the hold keeps the knot valid.
+                    if let Some(previous) = knots.last_mut() {
+                        previous.ramp_s = 0.5 * hold_s;
+                    }
+                }
                 last.t_s = advance(last.t_s, hold_s);
                 knots.push(last);
                 durations_s.push(hold_s);
@@ -301,14 +327,15 @@ impl Plan {
     /// # Errors
     ///
     /// [`PlanError::NoKnots`], [`PlanError::NonFiniteTime`], [`PlanError::NonFinite`],
-    /// [`PlanError::FirstKnotNotAtZero`] or [`PlanError::TimeNotIncreasing`], naming the knot.
+    /// [`PlanError::FirstKnotNotAtZero`] or [`PlanError::TimeNotIncreasing`], naming the knot;
+    /// then, the times being valid, [`PlanError::BadRamp`] for a [`Knot::ramp_s`] that does not fit.
     ///
     /// ```
     /// use trajectory::{Knot, Plan, TimeScaling};
     ///
     /// let knots = [
-    ///     Knot { t_s: 0.0, q_rad: [0.0; 6], pump_on: false },
-    ///     Knot { t_s: 2.0, q_rad: [1.0; 6], pump_on: true },
+    ///     Knot { t_s: 0.0, q_rad: [0.0; 6], pump_on: false, ramp_s: 0.0 },
+    ///     Knot { t_s: 2.0, q_rad: [1.0; 6], pump_on: true, ramp_s: 0.0 },
     /// ];
     /// let plan = Plan::from_knots(&knots, TimeScaling::Cubic)?;
     /// assert_eq!(plan.sample(1.0).q_rad, [0.5; 6]);
@@ -347,9 +374,9 @@ impl Plan {
     /// ```
     /// use trajectory::{Knot, Plan, TimeScaling};
     ///
-    /// let rest = [Knot { t_s: 0.0, q_rad: [0.0; 6], pump_on: false }];
+    /// let rest = [Knot { t_s: 0.0, q_rad: [0.0; 6], pump_on: false, ramp_s: 0.0 }];
     /// let mut plan = Plan::with_capacity(&rest, TimeScaling::Cubic, 64)?;
-    /// let knots = [rest[0], Knot { t_s: 1.0, q_rad: [0.5; 6], pump_on: true }];
+    /// let knots = [rest[0], Knot { t_s: 1.0, q_rad: [0.5; 6], pump_on: true, ramp_s: 0.0 }];
     /// plan.replace_knots(&knots, TimeScaling::Linear)?;
     /// assert_eq!(plan, Plan::from_knots(&knots, TimeScaling::Linear)?);
     /// assert!(plan.replace_knots(&[], TimeScaling::Linear).is_err());
@@ -357,7 +384,7 @@ impl Plan {
     /// # Ok::<(), trajectory::PlanError>(())
     /// ```
     pub fn replace_knots(&mut self, knots: &[Knot], scaling: TimeScaling) -> Result<(), PlanError> {
-        validate_knots(knots)?;
+        validate_knots(knots, scaling)?;
         self.knots.clear();
         self.knots.extend_from_slice(knots);
         self.scaling = scaling;
@@ -365,7 +392,7 @@ impl Plan {
     }
 
     fn from_vec(knots: Vec<Knot>, scaling: TimeScaling) -> Result<Self, PlanError> {
-        validate_knots(&knots)?;
+        validate_knots(&knots, scaling)?;
         Ok(Self { knots, scaling })
     }
 
@@ -403,8 +430,8 @@ impl Plan {
     /// use trajectory::{Knot, Plan, TimeScaling};
     ///
     /// let knots = [
-    ///     Knot { t_s: 0.0, q_rad: [0.0; 6], pump_on: false },
-    ///     Knot { t_s: 1.0, q_rad: [2.0; 6], pump_on: true },
+    ///     Knot { t_s: 0.0, q_rad: [0.0; 6], pump_on: false, ramp_s: 0.0 },
+    ///     Knot { t_s: 1.0, q_rad: [2.0; 6], pump_on: true, ramp_s: 0.0 },
     /// ];
     /// let plan = Plan::from_knots(&knots, TimeScaling::Linear)?;
     /// let mid = plan.sample(0.25);
@@ -441,7 +468,12 @@ impl Plan {
     /// The segment from `from` to `to` at `t_s` with the scaling's own shape.
     fn interpolate(&self, from: &Knot, to: &Knot, t_s: f64) -> Sample {
         let duration_s = to.t_s - from.t_s;
-        let (s, rate) = self.scaling.eval((t_s - from.t_s) / duration_s);
+        let tau = (t_s - from.t_s) / duration_s;
+        let (s, rate) = if self.scaling == TimeScaling::Trapezoid {
+            crate::scaling::trapezoid_shape(tau, from.ramp_s / duration_s)
+        } else {
+            self.scaling.eval(tau)
+        };
         let rate_per_s = rate / duration_s;
         let mut sample = Sample {
             q_rad: from.q_rad,
@@ -592,6 +624,47 @@ fn accel_duration_s(from: &Joints, to: &Joints, scaling: TimeScaling, bound_rad_
     (peak * largest / bound_rad_s2).sqrt()
 }
 
+/// The duration and the ramp of the quickest [`TimeScaling::Trapezoid`] segment from `from` to `to`
+/// within `limits` and `bound_rad_s2`, and at least `min_segment_s` long, seconds.
+///
+/// With `u = max_i |Δq_i| / v_i` (the time at full speed) and `w = max_i |Δq_i| / a`, a segment of
+/// duration `T` and ramp `r` keeps every speed within its limit when `T - r ≥ u` and every
+/// acceleration within the bound when `r (T - r) ≥ w`. The quickest is `T = u + w / u` with
+/// `r = w / u` when `w ≤ u²` (it reaches full speed), else the triangle `T = 2 √w`, `r = T / 2`.
+/// A segment stretched to the floor takes the longest ramp that keeps its speed, `min(T / 2, T - u)`,
+/// which is the gentlest. No bound (infinite) gives no ramp.
+fn trapezoid_timing(
+    from: &Joints,
+    to: &Joints,
+    limits: &SpeedLimits,
+    bound_rad_s2: f64,
+    min_segment_s: f64,
+) -> (f64, f64) {
+    let full_speed_s = move_duration_s(from, to, limits, 1.0);
+    let largest_rad = from
+        .iter()
+        .zip(to)
+        .map(|(a, b)| (b - a).abs())
+        .fold(0.0, f64::max);
+    let ramp_area_s2 = if bound_rad_s2.is_finite() {
+        largest_rad / bound_rad_s2
+    } else {
+        0.0
+    };
+    let quickest_s = if ramp_area_s2 <= full_speed_s * full_speed_s {
+        if full_speed_s > 0.0 {
+            full_speed_s + ramp_area_s2 / full_speed_s
+        } else {
+            0.0
+        }
+    } else {
+        2.0 * ramp_area_s2.sqrt()
+    };
+    let duration_s = quickest_s.max(min_segment_s);
+    let ramp_s = (0.5 * duration_s).min(duration_s - full_speed_s).max(0.0);
+    (duration_s, ramp_s)
+}
+
 /// `t_s + duration_s`, rounded up if needed so that the segment the sampler sees, `end - t_s`, is
 /// never shorter than `duration_s`: rounding the sum down would make the segment a hair faster than
 /// the speed limit it was sized for.
@@ -605,7 +678,11 @@ pub(crate) fn advance(t_s: f64, duration_s: f64) -> f64 {
     end_s
 }
 
-fn validate_knots(knots: &[Knot]) -> Result<(), PlanError> {
+/// Slack allowed on a ramp against half its segment, seconds: a plan that crossed the wire has its
+/// times and ramps rounded to whole nanoseconds separately.
+const RAMP_TOLERANCE_S: f64 = 1e-8;
+
+fn validate_knots(knots: &[Knot], scaling: TimeScaling) -> Result<(), PlanError> {
     let first = knots.first().ok_or(PlanError::NoKnots)?;
     for (knot, k) in knots.iter().enumerate() {
         if !k.t_s.is_finite() {
@@ -624,6 +701,25 @@ fn validate_knots(knots: &[Knot]) -> Result<(), PlanError> {
                 knot: index + 1,
                 t_s: pair[1].t_s,
                 previous_s: pair[0].t_s,
+            });
+        }
+    }
+    // After the times: a ramp is checked against a segment known to be finite and positive.
+    for (knot, k) in knots.iter().enumerate() {
+        let half_s = knots
+            .get(knot + 1)
+            .map_or(0.0, |next| 0.5 * (next.t_s - k.t_s));
+        let ramp_ok = if scaling == TimeScaling::Trapezoid {
+            k.ramp_s >= 0.0 && k.ramp_s <= half_s + RAMP_TOLERANCE_S
+        } else {
+            k.ramp_s == 0.0
+        };
+        if !ramp_ok {
+            return Err(PlanError::BadRamp {
+                knot,
+                ramp_s: k.ramp_s,
+                half_segment_s: half_s,
+                scaling,
             });
         }
     }

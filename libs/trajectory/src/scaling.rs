@@ -19,7 +19,8 @@ use thiserror::Error;
 /// The discriminants are fixed so that the scaling can travel in a wire message as a `u8`
 /// (see [`TimeScaling::try_from`]).
 ///
-/// In configuration files it is written `"linear"`, `"cubic"`, `"quintic"` or `"pchip"`.
+/// In configuration files it is written `"linear"`, `"cubic"`, `"quintic"`, `"pchip"` or
+/// `"trapezoid"`.
 #[derive(
     Debug, Clone, Copy, PartialEq, Eq, Hash, Default, serde::Serialize, serde::Deserialize,
 )]
@@ -79,6 +80,23 @@ pub enum TimeScaling {
     /// [`Plan::peak_accel_rad_s2`](crate::Plan::peak_accel_rad_s2)), and
     /// [`Plan::through`](crate::Plan::through) times the segments with them.
     Pchip = 3,
+    /// A trapezoidal velocity profile per segment: constant acceleration for a ramp, cruise at
+    /// constant speed, the mirror-image deceleration; every joint of a segment follows the same
+    /// shape, so the arm stays on the straight joint-space line between the knots (as with
+    /// [`Cubic`](Self::Cubic)) and stops at every knot.
+    ///
+    /// The ramp lasts [`Knot::ramp_s`](crate::Knot::ramp_s) of the segment's first knot; with the
+    /// ramp fraction `ρ = ramp_s / T ∈ (0, 1/2]` and the cruise rate `V = 1 / (1 - ρ)`:
+    /// `s = V τ² / 2ρ` for `τ < ρ`, `s = V (τ - ρ/2)` up to `1 - ρ`, `s = 1 - V (1 - τ)² / 2ρ` after.
+    /// The speed peaks at `V · |Δq| / T` on the whole cruise and the acceleration is
+    /// `V / ρ · |Δq| / T² = |Δq| / (ramp_s (T - ramp_s))` on both ramps. `ρ = 1/2` is the triangle
+    /// (peak rate 2, acceleration `4 |Δq| / T²`).
+    ///
+    /// For a move that the speed limit `v` bounds, this takes `|Δq| / v + v / a` where a cubic
+    /// takes `1.5 |Δq| / v`; for a short move that the acceleration bound `a` bounds,
+    /// `2 √(|Δq| / a)` where a cubic takes `√(6 |Δq| / a)` ([`Plan::through`](crate::Plan::through)
+    /// times it so). The acceleration steps at the ends of the ramps, as a cubic's does at its knots.
+    Trapezoid = 4,
 }
 
 impl TimeScaling {
@@ -98,11 +116,15 @@ impl TimeScaling {
     /// assert_eq!(TimeScaling::Cubic.eval(1.0), (1.0, 0.0));
     /// assert_eq!(TimeScaling::Linear.eval(0.25), (0.25, 1.0));
     /// ```
+    ///
+    /// For [`Trapezoid`](Self::Trapezoid), whose shape depends on its ramp, this is the triangle
+    /// (ramp fraction 1/2); [`trapezoid_shape`] gives any ramp.
     #[must_use]
     pub fn eval(self, tau: f64) -> (f64, f64) {
         let tau = tau.clamp(0.0, 1.0);
         let rest = 1.0 - tau;
         match self {
+            Self::Trapezoid => trapezoid_shape(tau, 0.5),
             Self::Linear => (tau, 1.0),
             // 3τ² - 2τ³ and 6τ(1 - τ), in forms that are exact at both ends.
             Self::Cubic | Self::Pchip => (tau * tau * (3.0 - 2.0 * tau), 6.0 * tau * rest),
@@ -117,7 +139,8 @@ impl TimeScaling {
     /// The maximum of `ds/dτ` over `[0, 1]`: 1 for linear, 1.5 for cubic, 1.875 for quintic; for
     /// Pchip the bound 3 that holds for every segment whatever its knot velocities (approached
     /// when a knot velocity is three times the segment's secant), not the 1.5 of the shape that
-    /// [`eval`](Self::eval) gives.
+    /// [`eval`](Self::eval) gives; for Trapezoid 2, the triangle's, the bound for every ramp up to
+    /// half the segment (a segment's own is `1 / (1 - ρ)`).
     ///
     /// A segment that moves a joint by `Δq` in `T` seconds drives it at most at
     /// `peak_rate() · |Δq| / T`; the planner sizes `T` from it for every scaling but Pchip, whose
@@ -135,13 +158,15 @@ impl TimeScaling {
             Self::Cubic => 1.5,
             Self::Quintic => 1.875,
             Self::Pchip => 3.0,
+            Self::Trapezoid => 2.0,
         }
     }
 }
 
 impl TimeScaling {
     /// The maximum of `|d²s/dτ²|` over `[0, 1]`: 6 for cubic (at both ends), `10/√3` for quintic
-    /// (at `τ = 1/2 ± √3/6`), and `None` for linear, whose velocity jumps at the knots; for Pchip
+    /// (at `τ = 1/2 ± √3/6`), and `None` for linear, whose velocity jumps at the knots, and for
+    /// trapezoid, whose acceleration `1 / (ρ (1 - ρ))` grows without bound as its ramp shortens; for Pchip
     /// the bound 12 that holds for every segment whatever its knot velocities (the exact figure is
     /// [`Plan::peak_accel_rad_s2`](crate::Plan::peak_accel_rad_s2)).
     ///
@@ -157,7 +182,7 @@ impl TimeScaling {
     #[must_use]
     pub fn peak_accel(self) -> Option<f64> {
         match self {
-            Self::Linear => None,
+            Self::Linear | Self::Trapezoid => None,
             Self::Cubic => Some(6.0),
             Self::Quintic => Some(10.0 / 3f64.sqrt()),
             Self::Pchip => Some(12.0),
@@ -165,10 +190,38 @@ impl TimeScaling {
     }
 }
 
+/// The trapezoidal shape of [`TimeScaling::Trapezoid`] at normalised time `tau` with ramp fraction
+/// `ramp_fraction` (ramp time over segment time), returning `(s, ds/dτ)`.
+///
+/// `tau` is clamped to `[0, 1]` and `ramp_fraction` to `[0, 1/2]`; a fraction of 0 is the linear
+/// shape (the speed steps at both ends), 1/2 the triangle.
+///
+/// ```
+/// use trajectory::trapezoid_shape;
+///
+/// assert_eq!(trapezoid_shape(0.5, 0.25), (0.5, 4.0 / 3.0));
+/// assert_eq!(trapezoid_shape(1.0, 0.25), (1.0, 0.0));
+/// assert_eq!(trapezoid_shape(0.5, 0.5), (0.5, 2.0));
+/// ```
+#[must_use]
+pub fn trapezoid_shape(tau: f64, ramp_fraction: f64) -> (f64, f64) {
+    let tau = tau.clamp(0.0, 1.0);
+    let ramp = ramp_fraction.clamp(0.0, 0.5);
+    let rate = 1.0 / (1.0 - ramp);
+    let rest = 1.0 - tau;
+    if tau < ramp {
+        (rate * tau * tau / (2.0 * ramp), rate * tau / ramp)
+    } else if rest < ramp {
+        (1.0 - rate * rest * rest / (2.0 * ramp), rate * rest / ramp)
+    } else {
+        (rate * (tau - 0.5 * ramp), rate)
+    }
+}
+
 /// A `u8` that names no [`TimeScaling`] (a corrupt or newer wire message).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Error)]
 #[error(
-    "unknown time scaling code {value} (expected 0 = linear, 1 = cubic, 2 = quintic, 3 = pchip)"
+    "unknown time scaling code {value} (expected 0 = linear, 1 = cubic, 2 = quintic, 3 = pchip, 4 = trapezoid)"
 )]
 pub struct UnknownTimeScaling {
     /// The code received.
@@ -177,7 +230,13 @@ pub struct UnknownTimeScaling {
 
 impl TimeScaling {
     /// Every scaling, in code order.
-    pub const ALL: [TimeScaling; 4] = [Self::Linear, Self::Cubic, Self::Quintic, Self::Pchip];
+    pub const ALL: [TimeScaling; 5] = [
+        Self::Linear,
+        Self::Cubic,
+        Self::Quintic,
+        Self::Pchip,
+        Self::Trapezoid,
+    ];
 
     /// The name used in configuration files and on the command line.
     pub const fn name(self) -> &'static str {
@@ -186,6 +245,7 @@ impl TimeScaling {
             Self::Cubic => "cubic",
             Self::Quintic => "quintic",
             Self::Pchip => "pchip",
+            Self::Trapezoid => "trapezoid",
         }
     }
 }
@@ -199,7 +259,7 @@ impl core::fmt::Display for TimeScaling {
 impl core::str::FromStr for TimeScaling {
     type Err = String;
 
-    /// Parses `linear`, `cubic`, `quintic` or `pchip`.
+    /// Parses `linear`, `cubic`, `quintic`, `pchip` or `trapezoid`.
     ///
     /// ```
     /// use trajectory::TimeScaling;
@@ -212,7 +272,9 @@ impl core::str::FromStr for TimeScaling {
             .into_iter()
             .find(|scaling| scaling.name() == s)
             .ok_or_else(|| {
-                format!("unknown time scaling '{s}' (expected linear, cubic, quintic or pchip)")
+                format!(
+                    "unknown time scaling '{s}' (expected linear, cubic, quintic, pchip or trapezoid)"
+                )
             })
     }
 }
@@ -234,6 +296,7 @@ impl TryFrom<u8> for TimeScaling {
             1 => Ok(Self::Cubic),
             2 => Ok(Self::Quintic),
             3 => Ok(Self::Pchip),
+            4 => Ok(Self::Trapezoid),
             _ => Err(UnknownTimeScaling { value }),
         }
     }
@@ -325,10 +388,11 @@ mod tests {
             assert_eq!(TimeScaling::try_from(scaling as u8), Ok(scaling));
         }
         assert_eq!(TimeScaling::try_from(3), Ok(TimeScaling::Pchip));
-        let error = TimeScaling::try_from(4);
-        assert_eq!(error, Err(UnknownTimeScaling { value: 4 }));
-        let message = UnknownTimeScaling { value: 4 }.to_string();
-        assert!(message.contains("3 = pchip"), "{message}");
+        assert_eq!(TimeScaling::try_from(4), Ok(TimeScaling::Trapezoid));
+        let error = TimeScaling::try_from(5);
+        assert_eq!(error, Err(UnknownTimeScaling { value: 5 }));
+        let message = UnknownTimeScaling { value: 5 }.to_string();
+        assert!(message.contains("4 = trapezoid"), "{message}");
     }
 
     #[test]
@@ -336,7 +400,7 @@ mod tests {
         use serde::Deserialize;
         use serde::de::value::{Error, StrDeserializer};
         let names: Vec<&str> = TimeScaling::ALL.iter().map(|s| s.name()).collect();
-        assert_eq!(names, ["linear", "cubic", "quintic", "pchip"]);
+        assert_eq!(names, ["linear", "cubic", "quintic", "pchip", "trapezoid"]);
         for scaling in TimeScaling::ALL {
             assert_eq!(scaling.name().parse::<TimeScaling>(), Ok(scaling));
             assert_eq!(scaling.to_string(), scaling.name());
@@ -344,7 +408,7 @@ mod tests {
             assert_eq!(parsed, Ok(scaling));
         }
         let error = "spline".parse::<TimeScaling>().expect_err("unknown name");
-        assert!(error.contains("pchip"), "{error}");
+        assert!(error.contains("trapezoid"), "{error}");
     }
 
     #[test]
@@ -359,5 +423,176 @@ mod tests {
         assert_eq!(TimeScaling::Pchip.peak_rate(), 3.0);
         assert_eq!(TimeScaling::Pchip.peak_accel(), Some(12.0));
         assert!(TimeScaling::Pchip.peak_rate() >= TimeScaling::Cubic.peak_rate());
+    }
+
+    /// Ramp fractions across the whole range, the two ends included.
+    const RAMPS: [f64; 7] = [0.0, 1e-3, 0.1, 0.25, 1.0 / 3.0, 0.45, 0.5];
+
+    #[test]
+    fn trapezoid_ends_are_exact_and_at_rest_for_every_ramp() {
+        for ramp in RAMPS {
+            assert_eq!(trapezoid_shape(0.0, ramp).0, 0.0, "ramp {ramp}");
+            assert_eq!(trapezoid_shape(1.0, ramp).0, 1.0, "ramp {ramp}");
+            if ramp > 0.0 {
+                assert_eq!(trapezoid_shape(0.0, ramp).1, 0.0, "ramp {ramp}");
+                assert_eq!(trapezoid_shape(1.0, ramp).1, 0.0, "ramp {ramp}");
+            }
+        }
+    }
+
+    #[test]
+    fn trapezoid_is_continuous_at_the_ramp_ends() {
+        for ramp in RAMPS.into_iter().filter(|&r| r > 0.0) {
+            let rate = 1.0 / (1.0 - ramp);
+            for edge in [ramp, 1.0 - ramp] {
+                let (below, above) = (edge.next_down(), edge.next_up());
+                let (s_below, v_below) = trapezoid_shape(below, ramp);
+                let (s_at, v_at) = trapezoid_shape(edge, ramp);
+                let (s_above, v_above) = trapezoid_shape(above, ramp);
+                for (s, v) in [(s_below, v_below), (s_above, v_above)] {
+                    assert!(
+                        (s - s_at).abs() < 1e-12,
+                        "ramp {ramp} edge {edge}: s {s} vs {s_at}"
+                    );
+                    assert!(
+                        (v - v_at).abs() < 1e-9,
+                        "ramp {ramp} edge {edge}: v {v} vs {v_at}"
+                    );
+                }
+                // The speed reaches the cruise rate exactly where the ramps meet the cruise.
+                assert_relative_eq!(v_at, rate, max_relative = 1e-12);
+            }
+            // The position at the ramp ends is the closed form: V ρ / 2 and 1 - V ρ / 2.
+            assert_relative_eq!(
+                trapezoid_shape(ramp, ramp).0,
+                0.5 * rate * ramp,
+                epsilon = 1e-15
+            );
+            assert_relative_eq!(
+                trapezoid_shape(1.0 - ramp, ramp).0,
+                1.0 - 0.5 * rate * ramp,
+                epsilon = 1e-15
+            );
+        }
+    }
+
+    #[test]
+    fn trapezoid_is_monotone_and_its_speed_never_negative() {
+        for ramp in RAMPS {
+            let mut previous = trapezoid_shape(0.0, ramp).0;
+            for i in 1..=10_000 {
+                let (s, rate) = trapezoid_shape(f64::from(i) / 10_000.0, ramp);
+                assert!(s >= previous, "ramp {ramp} step {i}: {s} < {previous}");
+                assert!((0.0..=1.0).contains(&s), "ramp {ramp}: s {s}");
+                assert!(rate >= 0.0, "ramp {ramp}: rate {rate}");
+                previous = s;
+            }
+        }
+    }
+
+    #[test]
+    fn trapezoid_rate_is_the_derivative_of_s() {
+        let h = 1e-7;
+        for ramp in RAMPS {
+            for i in 1..1000 {
+                let tau = f64::from(i) / 1000.0;
+                // Skip the kinks of the speed (the ramp ends), where the central difference
+                // straddles two pieces.
+                if (tau - ramp).abs() < 2.0 * h || (tau - (1.0 - ramp)).abs() < 2.0 * h {
+                    continue;
+                }
+                let numeric = (trapezoid_shape(tau + h, ramp).0 - trapezoid_shape(tau - h, ramp).0)
+                    / (2.0 * h);
+                let rate = trapezoid_shape(tau, ramp).1;
+                assert!(
+                    (rate - numeric).abs() < 1e-6,
+                    "ramp {ramp} tau {tau}: {rate} vs {numeric}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn trapezoid_accel_is_the_constant_of_its_ramps() {
+        // d²s/dτ² = V / ρ = 1 / (ρ (1 - ρ)) on both ramps, 0 on the cruise.
+        for ramp in [0.1, 0.25, 0.4, 0.5] {
+            let accel = 1.0 / (ramp * (1.0 - ramp));
+            let h = 1e-6;
+            for tau in [0.3 * ramp, 0.7 * ramp] {
+                let numeric = (trapezoid_shape(tau + h, ramp).1 - trapezoid_shape(tau - h, ramp).1)
+                    / (2.0 * h);
+                assert_relative_eq!(numeric, accel, max_relative = 1e-6);
+                let mirror = 1.0 - tau;
+                let numeric = (trapezoid_shape(mirror + h, ramp).1
+                    - trapezoid_shape(mirror - h, ramp).1)
+                    / (2.0 * h);
+                assert_relative_eq!(numeric, -accel, max_relative = 1e-6);
+            }
+        }
+    }
+
+    #[test]
+    fn trapezoid_of_ramp_zero_is_linear_and_of_one_half_the_triangle() {
+        for i in 0..=1000 {
+            let tau = f64::from(i) / 1000.0;
+            assert_eq!(trapezoid_shape(tau, 0.0), (tau, 1.0), "tau {tau}");
+            let (s, rate) = trapezoid_shape(tau, 0.5);
+            let (closed_s, closed_rate) = if tau < 0.5 {
+                (2.0 * tau * tau, 4.0 * tau)
+            } else {
+                (1.0 - 2.0 * (1.0 - tau).powi(2), 4.0 * (1.0 - tau))
+            };
+            assert_relative_eq!(s, closed_s, epsilon = 1e-15);
+            assert_relative_eq!(rate, closed_rate, epsilon = 1e-14);
+            // `eval` of Trapezoid is the triangle, bit for bit.
+            let eval = TimeScaling::Trapezoid.eval(tau);
+            assert_eq!(
+                (eval.0.to_bits(), eval.1.to_bits()),
+                (s.to_bits(), rate.to_bits())
+            );
+        }
+        assert_eq!(trapezoid_shape(0.5, 0.5), (0.5, 2.0));
+        let peak = (0..=10_000)
+            .map(|i| trapezoid_shape(f64::from(i) / 10_000.0, 0.5).1)
+            .fold(0.0, f64::max);
+        assert_eq!(peak, TimeScaling::Trapezoid.peak_rate());
+        assert_eq!(TimeScaling::Trapezoid.peak_accel(), None);
+    }
+
+    #[test]
+    fn trapezoid_clamps_tau_and_the_ramp_fraction() {
+        for ramp in RAMPS {
+            assert_eq!(trapezoid_shape(-0.5, ramp), trapezoid_shape(0.0, ramp));
+            assert_eq!(trapezoid_shape(1.5, ramp), trapezoid_shape(1.0, ramp));
+        }
+        for tau in [0.0, 0.2, 0.5, 0.8, 1.0] {
+            assert_eq!(
+                trapezoid_shape(tau, 0.9),
+                trapezoid_shape(tau, 0.5),
+                "tau {tau}"
+            );
+            assert_eq!(
+                trapezoid_shape(tau, f64::INFINITY),
+                trapezoid_shape(tau, 0.5)
+            );
+            assert_eq!(
+                trapezoid_shape(tau, -0.3),
+                trapezoid_shape(tau, 0.0),
+                "tau {tau}"
+            );
+            assert_eq!(
+                trapezoid_shape(tau, f64::NEG_INFINITY),
+                trapezoid_shape(tau, 0.0)
+            );
+        }
+    }
+
+    #[test]
+    fn trapezoid_cruise_rate_is_one_over_one_minus_the_ramp() {
+        for ramp in RAMPS {
+            let (_, rate) = trapezoid_shape(0.5, ramp);
+            assert_relative_eq!(rate, 1.0 / (1.0 - ramp), max_relative = 1e-15);
+            assert!(rate <= TimeScaling::Trapezoid.peak_rate(), "ramp {ramp}");
+        }
     }
 }

@@ -16,6 +16,7 @@ fn knot(t_s: f64, q_rad: Joints, pump_on: bool) -> Knot {
         t_s,
         q_rad,
         pump_on,
+        ramp_s: 0.0,
     }
 }
 

@@ -37,7 +37,8 @@ fn scaling() -> impl Strategy<Value = TimeScaling> {
         Just(TimeScaling::Linear),
         Just(TimeScaling::Cubic),
         Just(TimeScaling::Quintic),
-        Just(TimeScaling::Pchip)
+        Just(TimeScaling::Pchip),
+        Just(TimeScaling::Trapezoid)
     ]
 }
 
@@ -64,7 +65,25 @@ fn pchip_case() -> impl Strategy<Value = Case> {
     case_of(Just(TimeScaling::Pchip))
 }
 
+/// Cases planned with [`TimeScaling::Trapezoid`] only, bounds as for every case.
+fn trapezoid_case() -> impl Strategy<Value = Case> {
+    case_of(Just(TimeScaling::Trapezoid))
+}
+
+/// Trapezoid cases with finite acceleration bounds, so that every ramp is longer than 0.
+fn bounded_trapezoid_case() -> impl Strategy<Value = Case> {
+    case_with(Just(TimeScaling::Trapezoid), || 2.0..=100.0)
+}
+
 fn case_of(scaling: impl Strategy<Value = TimeScaling>) -> impl Strategy<Value = Case> {
+    case_with(scaling, accel_bound)
+}
+
+/// Cases of `scaling`, each of the two acceleration bounds drawn from `accel_bound()`.
+fn case_with<B: Strategy<Value = f64>>(
+    scaling: impl Strategy<Value = TimeScaling>,
+    accel_bound: impl Fn() -> B,
+) -> impl Strategy<Value = Case> {
     let options = (
         scaling,
         0.01..=0.2,
@@ -115,6 +134,32 @@ fn case_of(scaling: impl Strategy<Value = TimeScaling>) -> impl Strategy<Value =
 fn times(plan: &Plan) -> impl Iterator<Item = f64> + '_ {
     let steps = (plan.duration_s() / STEP_S).ceil() as u32 + 2;
     (0..=steps).map(|i| f64::from(i) * STEP_S - STEP_S)
+}
+
+/// Every joint, sampled 200 times a segment, stays between the segment's end knots and never
+/// turns back.
+fn monotone_between_knots(plan: &Plan) -> Result<(), TestCaseError> {
+    for pair in plan.knots().windows(2) {
+        let mut previous = pair[0].q_rad;
+        for i in 1..=200 {
+            let t_s = pair[0].t_s + (pair[1].t_s - pair[0].t_s) * f64::from(i) / 200.0;
+            let q = plan.sample(t_s).q_rad;
+            for joint in 0..JOINTS {
+                let (a, b) = (pair[0].q_rad[joint], pair[1].q_rad[joint]);
+                prop_assert!(
+                    q[joint] >= a.min(b) - 1e-12 && q[joint] <= a.max(b) + 1e-12,
+                    "joint {joint} leaves [{a}, {b}] at {t_s}: {}",
+                    q[joint]
+                );
+                prop_assert!(
+                    (q[joint] - previous[joint]) * (b - a) >= -1e-24,
+                    "joint {joint} turns back at {t_s}"
+                );
+            }
+            previous = q;
+        }
+    }
+    Ok(())
 }
 
 fn within(speed_rad_s: f64, max_rad_s: f64) -> bool {
@@ -291,18 +336,62 @@ proptest! {
                 prop_assert!(gap <= 2.0 * accel[joint] * epsilon_s + 1e-9, "knot {k} joint {joint}: {gap}");
             }
         }
-        for pair in knots.windows(2) {
-            let mut previous = pair[0].q_rad;
-            for i in 1..=200 {
-                let t_s = pair[0].t_s + (pair[1].t_s - pair[0].t_s) * f64::from(i) / 200.0;
-                let q = plan.sample(t_s).q_rad;
-                for joint in 0..JOINTS {
-                    let (a, b) = (pair[0].q_rad[joint], pair[1].q_rad[joint]);
-                    prop_assert!(q[joint] >= a.min(b) - 1e-12 && q[joint] <= a.max(b) + 1e-12);
-                    prop_assert!((q[joint] - previous[joint]) * (b - a) >= -1e-24, "joint {joint} turns back at {t_s}");
-                }
-                previous = q;
+        monotone_between_knots(plan)?;
+    }
+
+    #[test]
+    fn trapezoid_velocity_is_continuous(case in bounded_trapezoid_case()) {
+        let (plan, options) = (&case.plan, &case.options);
+        let bound = options.max_accel_rad_s2.max(options.max_accel_empty_rad_s2);
+        // Every ramp is longer than 0, so the arm is at rest at every knot, on both sides.
+        let last = plan.knots().len() - 1;
+        for (k, knot) in plan.knots().iter().enumerate() {
+            prop_assert!(knot.ramp_s > 0.0 || k == last, "knot {} has no ramp", k);
+            prop_assert_eq!(plan.sample(knot.t_s).qd_rad_s, [0.0; JOINTS]);
+        }
+        let mut previous = plan.sample(-STEP_S).qd_rad_s;
+        for t_s in times(plan).skip(1) {
+            let qd = plan.sample(t_s).qd_rad_s;
+            for joint in 0..JOINTS {
+                let jump = (qd[joint] - previous[joint]).abs();
+                prop_assert!(
+                    jump <= bound * STEP_S * (1.0 + 1e-9) + 1e-9,
+                    "t {t_s} joint {joint}: velocity jumps {jump} in {STEP_S} s (bound {bound})"
+                );
             }
+            previous = qd;
+        }
+    }
+
+    #[test]
+    fn trapezoid_joints_stay_between_segment_ends(case in trapezoid_case()) {
+        monotone_between_knots(&case.plan)?;
+    }
+
+    #[test]
+    fn trapezoid_plans_are_never_slower_than_cubic(case in trapezoid_case()) {
+        let cubic_options = PlanOptions { scaling: TimeScaling::Cubic, ..case.options };
+        let cubic = Plan::through(&case.start, &case.waypoints, &case.limits, &cubic_options).unwrap();
+        let trapezoid = &case.plan;
+        prop_assert_eq!(trapezoid.knots().len(), cubic.knots().len());
+        for (segment, (a, b)) in trapezoid.knots().windows(2).zip(cubic.knots().windows(2)).enumerate() {
+            let (ta, tb) = (a[1].t_s - a[0].t_s, b[1].t_s - b[0].t_s);
+            prop_assert!(ta <= tb * (1.0 + 1e-12) + 1e-12, "segment {segment}: {ta} > cubic {tb}");
+        }
+        prop_assert!(
+            trapezoid.duration_s() <= cubic.duration_s() * (1.0 + 1e-12),
+            "{} > cubic {}", trapezoid.duration_s(), cubic.duration_s()
+        );
+    }
+
+    #[test]
+    fn trapezoid_ramps_fit_their_segments_and_keep_the_bounds(case in trapezoid_case()) {
+        let (plan, options) = (&case.plan, &case.options);
+        prop_assert_eq!(plan.validate_accel(options), Ok(()));
+        let knots = plan.knots();
+        prop_assert_eq!(knots.last().unwrap().ramp_s, 0.0);
+        for pair in knots.windows(2) {
+            prop_assert!(pair[0].ramp_s >= 0.0 && pair[0].ramp_s <= 0.5 * (pair[1].t_s - pair[0].t_s));
         }
     }
 }

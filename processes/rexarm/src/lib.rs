@@ -53,7 +53,8 @@ pub enum Command {
     Fk(FkArgs),
     /// Inverse kinematics: a cup pose in, every joint solution inside the limits out, nearest first.
     Ik(IkArgs),
-    /// Plan a cubic (or linear, quintic, pchip) trajectory with lookahead through waypoints; print or plot it.
+    /// Plan a trajectory (the configured scaling, or linear, cubic, quintic, pchip, trapezoid) with
+    /// lookahead through waypoints; print or plot it.
     Plan(PlanArgs),
     /// Teach by hand: torque off, record a waypoint on each Enter (or every N ms) into FILE.
     Teach(TeachArgs),

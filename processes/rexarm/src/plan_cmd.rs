@@ -24,7 +24,8 @@ pub struct PlanArgs {
     /// The joints the arm starts from, `Q1,..,Q6` in rad (default: the upright zero pose).
     #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
     pub from: Option<Vec<f64>>,
-    /// Time scaling, overriding `motion.scaling` of the config: linear, cubic, quintic or pchip.
+    /// Time scaling, overriding `motion.scaling` of the config: linear, cubic, quintic, pchip or
+    /// trapezoid.
     #[arg(long)]
     pub scaling: Option<TimeScaling>,
     /// Print a sample every this many milliseconds.

@@ -30,7 +30,8 @@ const SETTLED_RAD_S: f64 = 0.01;
 pub struct RepeatArgs {
     /// The waypoint file (from `rexarm teach`, or written by hand as for `rexarm plan`).
     pub file: PathBuf,
-    /// Time scaling, overriding `motion.scaling` of the config: linear, cubic, quintic or pchip.
+    /// Time scaling, overriding `motion.scaling` of the config: linear, cubic, quintic, pchip or
+    /// trapezoid.
     #[arg(long)]
     pub scaling: Option<TimeScaling>,
     /// Share of the joints' speed limits to replay at (0 < F <= 1). The servos follow a
@@ -125,6 +126,11 @@ fn follow(link: &mut ArmLink, plan_id: u64, plan: &Plan) -> anyhow::Result<ArmSt
                 return Ok(state);
             }
         } else if accepted {
+            // Run: the loop holds at the end once its time is up and the arm has arrived (its
+            // last state with our id may have been before the end).
+            if state.mode() == Ok(ArmMode::Holding) && sent.elapsed() >= duration {
+                return Ok(state);
+            }
             // Another plan replaced ours, or the loop dropped it (a fault).
             let mode = state.mode().map(ArmMode::name).unwrap_or("unknown");
             bail!("the arm stopped following the plan (mode {mode})");

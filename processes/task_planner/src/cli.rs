@@ -37,12 +37,13 @@ pub struct Args {
     /// pick-stack: the three colours, bottom first (default: the first three of [blocks] colors).
     #[arg(long, value_delimiter = ',')]
     pub colors: Vec<String>,
-    /// Settle time after a motion before a camera frame counts, ms.
     /// Write the task's account here at the end (JSON: task, success, order, duration_s,
     /// blocks_placed, max_misalignment_mm, dropped, ...), also when stopped by a signal.
     #[arg(long)]
     pub summary: Option<PathBuf>,
-    #[arg(long, default_value_t = 100)]
+    /// After a motion that let a block go, a frame counts only if captured this long after the
+    /// stop, ms: a whole exposure (33 ms at 30 Hz) and the last of the arm's sway.
+    #[arg(long, default_value_t = 50)]
     pub settle_ms: u64,
     /// A placed block further than this from its slot is placed again, mm.
     #[arg(long, default_value_t = 8.0)]

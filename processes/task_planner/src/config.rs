@@ -73,7 +73,7 @@ pub struct Tuning {
 impl Default for Tuning {
     fn default() -> Self {
         Self {
-            settle_ns: 100_000_000,
+            settle_ns: 50_000_000,
             place_tolerance_mm: 8.0,
             same_place_mm: 12.0,
             min_confidence: 0.5,

@@ -35,6 +35,7 @@ mod timing;
 use crate::error::MotionError;
 use crate::scene::{Scene, Seen, dist};
 use crate::task::Dest;
+use timing::Slow;
 
 /// Time added to the cost of a back-shoulder solution (reaching over the base) where the arm
 /// chooses a branch (not where it continues a move), s: the front shoulder keeps the base away
@@ -67,7 +68,12 @@ const ARRIVED_S: f64 = 0.05;
 /// hangs on the cup's lip and its support, and peels under the swing of a fast carry.
 const SIDE_GRIP_MAX_RAD_S: f64 = 2.5;
 /// Acceleration bound of a side grip's carry, rad/s² (at most the configured bound).
-const SIDE_GRIP_MAX_ACCEL_RAD_S2: f64 = 25.0;
+const SIDE_GRIP_MAX_ACCEL_RAD_S2: f64 = 20.0;
+/// Acceleration bound of a top grip's lift straight up off the board, rad/s² (between the
+/// configured loaded and empty bounds): pulled along its axis the seal only takes the block's
+/// weight and inertia, `m (g + a)`, a third of a centred 25 g grip's capacity at the cup's
+/// ~12 m/s² here, and no peeling moment.
+pub(crate) const LIFT_MAX_ACCEL_RAD_S2: f64 = 60.0;
 /// Peak over mean speed of a cubic segment that starts and ends at rest (a quintic's is more).
 const CUBIC_PEAK: f64 = 1.5;
 /// Cosine of the tilt up to which a top grip needs no support (18 degrees).
@@ -276,7 +282,7 @@ impl<'a> MotionPlanner<'a> {
         let gentle = dest.layer > self.cfg.top_place_layers;
         let mut best: Option<(f64, Planned)> = None;
         for (q_above, q_grip) in pairs {
-            let approach = (|| -> Result<Vec<Waypoint>, MotionError> {
+            let approach = (|| -> Result<(Vec<Waypoint>, usize), MotionError> {
                 let mut route = Vec::new();
                 without_me.transit(q0, &q_above, false, "to the block", &mut route)?;
                 route.push(wp(q_above, false));
@@ -288,10 +294,11 @@ impl<'a> MotionPlanner<'a> {
                 // floor; a 60 ms pause let a seal drag a block 6 mm in `eval stack --seed 2`).
                 route.push(wp(q_grip, false));
                 route.push(wp(q_grip, true));
+                let lift_from = route.len();
                 route.extend(self.straight(&q_grip, &q_above, true, true)?);
-                Ok(route)
+                Ok((route, lift_from))
             })();
-            let (route, options) =
+            let ((route, lift_from), options) =
                 match approach.and_then(|r| Ok((r, self.place_options(&q_above, dest)?))) {
                     Ok(found) => found,
                     Err(e) => {
@@ -303,7 +310,11 @@ impl<'a> MotionPlanner<'a> {
             // cubic plan is timed by itself), and a lower bound on the rest for each placement
             // (its carry at the carry's speed cap, and the release dwell): a placement that
             // cannot beat the best found is not planned.
-            let approach_s = match self.finish_gentle(q0, false, route.clone(), 0..0) {
+            let lift = Slow {
+                gentle: 0..0,
+                lift: lift_from..route.len(),
+            };
+            let approach_s = match self.finish_gentle(q0, false, route.clone(), &lift) {
                 Ok(p) => p.plan.duration_s(),
                 Err(e) => {
                     error = Some(e);
@@ -315,21 +326,23 @@ impl<'a> MotionPlanner<'a> {
             } else {
                 self.cfg.tuning.holding_max_rad_s
             };
-            // Only segments that start and stop at rest, each timed by itself, give the bound.
-            let stops = matches!(
-                self.cfg.plan_options.scaling,
-                TimeScaling::Cubic | TimeScaling::Quintic
-            );
+            // Only segments that start and stop at rest, each timed by itself, give the bound: a
+            // segment's peak speed is at least its mean times this.
+            let peak_over_mean = match self.cfg.plan_options.scaling {
+                TimeScaling::Cubic | TimeScaling::Quintic => Some(CUBIC_PEAK),
+                TimeScaling::Trapezoid => Some(1.0),
+                TimeScaling::Linear | TimeScaling::Pchip => None,
+            };
             let bound_s = |poses: &PlacePoses| {
-                if !stops {
+                let Some(peak_over_mean) = peak_over_mean else {
                     return 0.0;
-                }
+                };
                 let carry_s = poses
                     .pre
                     .iter()
                     .zip(&q_above)
                     .zip(&self.cfg.limits.max_rad_s)
-                    .map(|((a, b), v)| CUBIC_PEAK * (a - b).abs() / v.min(cap_rad_s))
+                    .map(|((a, b), v)| peak_over_mean * (a - b).abs() / v.min(cap_rad_s))
                     .fold(0.0, f64::max);
                 approach_s + carry_s + self.cfg.plan_options.release_dwell_s
             };
@@ -347,8 +360,11 @@ impl<'a> MotionPlanner<'a> {
                     let mut full = route.clone();
                     let carry_from = full.len();
                     full.extend(leg);
-                    let slow = if gentle { carry_from..full.len() } else { 0..0 };
-                    let picked = self.finish_gentle(q0, false, full, slow)?;
+                    let slow = Slow {
+                        gentle: if gentle { carry_from..full.len() } else { 0..0 },
+                        lift: lift.lift.clone(),
+                    };
+                    let picked = self.finish_gentle(q0, false, full, &slow)?;
                     Ok((picked.plan.duration_s() + placed.plan.duration_s(), picked))
                 });
                 match attempt {

@@ -118,16 +118,19 @@ fn the_blended_slope_stays_within_three_secants() {
                             t_s: 0.0,
                             q_rad: [0.0; JOINTS],
                             pump_on: true,
+                            ramp_s: 0.0,
                         },
                         Knot {
                             t_s: h0,
                             q_rad: [dq0; JOINTS],
                             pump_on: true,
+                            ramp_s: 0.0,
                         },
                         Knot {
                             t_s: h0 + h1,
                             q_rad: [dq0 + dq1; JOINTS],
                             pump_on: true,
+                            ramp_s: 0.0,
                         },
                     ];
                     let d = knot_velocity(&knots, 1)[0];
@@ -153,6 +156,7 @@ fn knot_velocity_is_zero_where_the_definition_says() {
         t_s,
         q_rad: [q0, 0.0, 0.0, 0.0, 0.0, 0.0],
         pump_on,
+        ramp_s: 0.0,
     };
     let rising = [
         at(0.0, 0.0, false),
@@ -225,6 +229,7 @@ fn the_uniform_scaling_alone_also_fits_the_limits() {
         t_s,
         q_rad: [q0, -0.5 * q0, 0.0, 0.0, 0.0, 0.0],
         pump_on,
+        ramp_s: 0.0,
     };
     let layout = [
         at(0.0, 0.0, false),

@@ -57,7 +57,7 @@ impl Plan {
     /// ```
     /// use trajectory::{Knot, Plan, TimeScaling};
     ///
-    /// let at = |t_s: f64, q0: f64| Knot { t_s, q_rad: [q0, 0.0, 0.0, 0.0, 0.0, 0.0], pump_on: false };
+    /// let at = |t_s: f64, q0: f64| Knot { t_s, q_rad: [q0, 0.0, 0.0, 0.0, 0.0, 0.0], pump_on: false, ramp_s: 0.0 };
     /// let knots = [at(0.0, 0.0), at(1.0, 1.0), at(2.0, 2.0)];
     /// let plan = Plan::from_knots(&knots, TimeScaling::Pchip)?;
     /// assert_eq!(plan.knot_velocity_rad_s(1), Some([1.0, 0.0, 0.0, 0.0, 0.0, 0.0]));
@@ -83,7 +83,7 @@ impl Plan {
     /// ```
     /// use trajectory::{Knot, Plan, TimeScaling};
     ///
-    /// let at = |t_s: f64, q0: f64| Knot { t_s, q_rad: [q0, 0.0, 0.0, 0.0, 0.0, 0.0], pump_on: false };
+    /// let at = |t_s: f64, q0: f64| Knot { t_s, q_rad: [q0, 0.0, 0.0, 0.0, 0.0, 0.0], pump_on: false, ramp_s: 0.0 };
     /// let knots = [at(0.0, 0.0), at(1.0, 1.0), at(2.0, 2.0)];
     /// let cubic = Plan::from_knots(&knots, TimeScaling::Cubic)?;
     /// assert_eq!(cubic.peak_speed_rad_s(0).map(|v| v[0]), Some(1.5));

@@ -2,7 +2,7 @@ use super::*;
 use approx::assert_relative_eq;
 
 /// Every scaling, Pchip included: the pick path below blends through its "above" poses.
-const ALL: [TimeScaling; 4] = TimeScaling::ALL;
+const ALL: [TimeScaling; 5] = TimeScaling::ALL;
 
 fn wp(q_rad: Joints, pump_on: bool) -> Waypoint {
     Waypoint { q_rad, pump_on }
@@ -345,6 +345,7 @@ fn a_single_knot_plan_holds_still() {
         t_s: 0.0,
         q_rad: [0.4; JOINTS],
         pump_on: true,
+        ramp_s: 0.0,
     };
     let plan = Plan::from_knots(&[knot], TimeScaling::Cubic).expect("valid knot");
     assert_eq!(plan.duration_s(), 0.0);
@@ -461,6 +462,7 @@ fn knot(t_s: f64, q0_rad: f64) -> Knot {
         t_s,
         q_rad: [q0_rad, 0.0, 0.0, 0.0, 0.0, 0.0],
         pump_on: false,
+        ramp_s: 0.0,
     }
 }
 

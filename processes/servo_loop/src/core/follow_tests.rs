@@ -53,6 +53,22 @@ fn every_rejection_reason_is_reported_with_its_text() {
     assert_eq!(code, RejectCode::Malformed);
     assert!(text.contains("first knot"), "{text}");
 
+    // A ramp on a cubic plan, and a trapezoid ramp longer than half its segment.
+    let mut p = plan_at(50, now, &[(0, here, false), (500, far, false)]);
+    p.knots[0].ramp_ns = 100_000_000;
+    let (code, text) = rejected(&mut rig, p);
+    assert_eq!(code, RejectCode::Malformed);
+    assert!(text.contains("knot 0 ramp 0.1 s"), "{text}");
+    p.plan_id = 51;
+    p.scaling = TimeScaling::Trapezoid as u8;
+    p.knots[0].ramp_ns = 300_000_000;
+    let (code, text) = rejected(&mut rig, p);
+    assert_eq!(code, RejectCode::Malformed);
+    assert!(
+        text.contains("knot 0 ramp 0.3 s: half its segment is 0.25 s"),
+        "{text}"
+    );
+
     let old = rig.now_ns - 2_000 * MS;
     let p = plan_at(6, old, &[(0, here, false)]);
     let (code, text) = rejected(&mut rig, p);
@@ -82,8 +98,8 @@ fn every_rejection_reason_is_reported_with_its_text() {
         "{text}"
     );
 
-    // The arm is twice the window's travel at the limit from the first knot (the window: the
-    // 80 ms lookahead).
+    // The arm is twice the window's travel at the limit from the first knot (the window: one
+    // lookahead).
     let window_rad = max_rad_s * limits.start_window_s;
     let mut away = here;
     away[0] += 2.0 * window_rad;
@@ -95,7 +111,7 @@ fn every_rejection_reason_is_reported_with_its_text() {
     away[0] = here[0] + 0.5 * window_rad;
     let out = rig.step_with(&[plan_at(10, rig.now_ns, &[(0, away, false)])], &[], &[]);
     assert_eq!(out.status.accepted_plans, 1);
-    assert_eq!(out.status.rejected_plans, 9);
+    assert_eq!(out.status.rejected_plans, 11);
     assert_eq!(out.status.last_reject_plan_id, 9);
 }
 
@@ -117,7 +133,8 @@ fn the_newest_valid_plan_wins() {
     for _ in 0..100 {
         rig.step();
     }
-    let c = plan_at(14, rig.now_ns, &[(0, rig.position_rad(), false)]);
+    let here = rig.position_rad();
+    let c = plan_at(14, rig.now_ns, &[(0, here, false), (500, here, false)]);
     let out = rig.step_with(&[c], &[], &[]);
     assert_eq!((out.state.plan_id, out.state.plan_time_ns), (14, 0));
 }
@@ -138,19 +155,26 @@ fn the_follower_commands_the_lookahead_goal_and_speed_then_holds_at_the_end() {
             t_s: t as f64 / 1e3,
             q_rad: q,
             pump_on: p,
+            ramp_s: 0.0,
         }),
         TimeScaling::Cubic,
     )
     .unwrap();
     let lookahead = rig.core.config().lookahead;
     let maps = rig.core.config().joints;
+    let max_rad_s = *lookahead.max_speed_rad_s();
     let mut last = out;
+    let mut caught_up = false;
     while rig.core.mode() == ArmMode::Following {
         let t_s = (rig.now_ns - start_ns) as f64 / 1e9;
         let out = rig.step();
-        let expected = lookahead.command(&reference, t_s);
+        // The plan's command, its speed raised where the arm (as read this cycle) lags.
+        let present = out.state.position_rad;
+        let expected = lookahead.command_toward(&reference, t_s, &present);
+        let plain = lookahead.command(&reference, t_s);
         if out.state.mode == ArmMode::Following.code() {
             assert_eq!(out.state.goal_rad, expected.goal_rad, "t = {t_s}");
+            assert_eq!(expected.goal_rad, plain.goal_rad, "t = {t_s}");
         }
         for j in 0..JOINTS {
             assert_eq!(
@@ -161,13 +185,31 @@ fn the_follower_commands_the_lookahead_goal_and_speed_then_holds_at_the_end() {
                 rig.bus.servos[j].speed_units,
                 maps[j].moving_speed(expected.speed_rad_s[j])
             );
-            assert!(out.state.goal_speed_rad_s[j] <= 2.5);
+            assert!(expected.speed_rad_s[j] >= plain.speed_rad_s[j]);
+            assert!(out.state.goal_speed_rad_s[j] <= max_rad_s[j]);
+            caught_up |= expected.speed_rad_s[j] > plain.speed_rad_s[j] + 1e-3;
         }
         last = out;
     }
+    // The servos lag the plan and the follower made some of it up.
+    assert!(caught_up);
     assert_eq!(last.state.mode, ArmMode::Holding.code());
+    // Done once the time is up and every joint reads within 0.01 rad of the end, or a lookahead
+    // later whatever the readings say.
     let elapsed_ms = (rig.now_ns - start_ns) / MS;
-    assert!((1_080..=1_082).contains(&elapsed_ms), "{elapsed_ms}");
+    let lookahead_ms = (lookahead.lookahead_s() * 1e3).round() as u64;
+    assert!(
+        (1_000..=1_002 + lookahead_ms).contains(&elapsed_ms),
+        "{elapsed_ms}"
+    );
+    if elapsed_ms < 1_000 + lookahead_ms {
+        for j in 0..JOINTS {
+            assert!(
+                (last.state.position_rad[j] - goal[j]).abs() <= 0.01,
+                "joint {j}"
+            );
+        }
+    }
     for _ in 0..400 {
         rig.step();
     }
@@ -233,8 +275,9 @@ proptest! {
         ..ProptestConfig::default()
     })]
 
-    /// Random plans within the limits: accepted, never a commanded speed above a joint's limit
-    /// or of 0 units, every goal tick inside the servo's range, the sim's speeds within the
+    /// Random plans within the limits: accepted, never a commanded speed above a joint's
+    /// configured limit (the follower's catch-up may go past the plan's 2.5 rad/s, never past
+    /// that) or of 0 units, every goal tick inside the servo's range, the sim's speeds within the
     /// limits, and the arm ends within one tick of the last knot.
     #[test]
     fn random_plans_respect_the_speed_limits(
@@ -256,17 +299,18 @@ proptest! {
         let out = rig.step_with(&[wire], &[], &[]);
         prop_assert_eq!(out.status.accepted_plans, 1);
         let maps = rig.core.config().joints;
+        let max_rad_s = *rig.core.config().lookahead.max_speed_rad_s();
         let steps = (plan.duration_s() * 1e3) as usize + 300;
         for _ in 0..steps {
             let out = rig.step();
             for j in 0..JOINTS {
-                prop_assert!(out.state.goal_speed_rad_s[j] <= 2.5);
+                prop_assert!(out.state.goal_speed_rad_s[j] <= max_rad_s[j]);
                 let units = rig.bus.servos[j].speed_units;
                 prop_assert!((1..=1023).contains(&units));
-                prop_assert!(maps[j].moving_speed_rad_s(units) <= 2.5);
+                prop_assert!(maps[j].moving_speed_rad_s(units) <= max_rad_s[j] + 1e-9);
                 prop_assert!(rig.bus.servos[j].goal_ticks <= maps[j].model.max_position_ticks());
                 let speed = rig.bus.servos[j].last_speed_ticks_ms.abs() * maps[j].model.rad_per_tick() * 1e3;
-                prop_assert!(speed <= 2.5 + 1e-9, "joint {} at {} rad/s", j, speed);
+                prop_assert!(speed <= max_rad_s[j] + 1e-9, "joint {} at {} rad/s", j, speed);
             }
         }
         let last = plan.knots().last().unwrap().q_rad;

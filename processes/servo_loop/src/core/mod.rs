@@ -117,6 +117,11 @@ enum EnablePhase {
     WriteTorque,
 }
 
+/// A plan is done once its time is up and every joint reads within this of its last knot, rad
+/// (0.57°: a few ticks of either servo model, a few millimetres at the cup), or a lookahead after
+/// its time is up whatever the readings say.
+const ARRIVED_RAD: f64 = 0.01;
+
 /// Overruns in one window of this many cycles above [`OVERRUN_TOLERANCE`] set DEADLINE_MISSED.
 const OVERRUN_WINDOW_CYCLES: u64 = 1_000;
 /// See [`OVERRUN_WINDOW_CYCLES`].
@@ -176,6 +181,7 @@ impl Core {
             t_s: 0.0,
             q_rad: [0.0; JOINTS],
             pump_on: false,
+            ramp_s: 0.0,
         }];
         let plan = Plan::with_capacity(&rest, TimeScaling::Cubic, MAX_KNOTS)?;
         // Not `plan.clone()`: a clone only reserves the knots it holds.
@@ -414,19 +420,41 @@ impl Core {
     /// This cycle's goal and moving speed per joint, following the plan or holding.
     fn command(&mut self, now_ns: u64) -> (Joints, Joints) {
         if !self.plan_active {
-            return (self.hold_rad, self.cfg.hold_speed_rad_s);
+            return (self.hold_rad, self.hold_speed_rad_s());
         }
         let t_s = now_ns.saturating_sub(self.plan_start_ns) as f64 / 1e9;
-        let command = self.cfg.lookahead.command(&self.plan, t_s);
+        let command = self
+            .cfg
+            .lookahead
+            .command_toward(&self.plan, t_s, &self.position_rad);
         if command.pump_on != self.pump_target {
             self.pump_target = command.pump_on;
         }
-        if t_s >= self.plan.duration_s() + self.cfg.lookahead.lookahead_s() {
-            // Done: hold at the last knot (which is where the goal already is).
+        let end_s = self.plan.duration_s();
+        let arrived = t_s >= end_s
+            && self
+                .position_rad
+                .iter()
+                .zip(&command.goal_rad)
+                .all(|(q, goal)| (q - goal).abs() <= ARRIVED_RAD);
+        if arrived || t_s >= end_s + self.cfg.lookahead.lookahead_s() {
+            // Done: hold at the last knot (which is where the goal already is), closing what is
+            // left of the gap at the catch-up speed.
             self.hold_rad = command.goal_rad;
             self.drop_plan();
         }
         (command.goal_rad, command.speed_rad_s)
+    }
+
+    /// The moving speed while holding: the configured hold speed, raised to close what the arm
+    /// still lags behind the hold pose in one lookahead (a plan's end it has not reached yet;
+    /// holding where the arm stopped leaves no gap).
+    fn hold_speed_rad_s(&self) -> Joints {
+        self.cfg.lookahead.catch_up_rad_s(
+            &self.hold_rad,
+            &self.position_rad,
+            &self.cfg.hold_speed_rad_s,
+        )
     }
 
     fn choose_write(&mut self, goal_rad: &Joints, speed_rad_s: &Joints) -> BusWrite {

@@ -140,6 +140,7 @@ pub fn check(
         t_s: 0.0,
         q_rad: [0.0; JOINTS],
         pump_on: false,
+        ramp_s: 0.0,
     }; MAX_KNOTS];
     for (slot, knot) in scratch.iter_mut().zip(knots) {
         *slot = to_knot(knot);
@@ -182,6 +183,8 @@ fn to_knot(knot: &KnotV1) -> Knot {
         t_s: knot.t_ns as f64 / 1e9,
         q_rad: knot.q_rad,
         pump_on: knot.pump_on == 1,
+        // ns to s, as the time.
+        ramp_s: f64::from(knot.ramp_ns) / 1e9,
     }
 }
 

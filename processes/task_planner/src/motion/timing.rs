@@ -5,7 +5,9 @@ use kinematics::Joints;
 use shared_types::MAX_KNOTS;
 use trajectory::{Knot, Plan, PlanOptions, SpeedLimits, Waypoint};
 
-use super::{MotionPlanner, Planned, SIDE_GRIP_MAX_ACCEL_RAD_S2, SIDE_GRIP_MAX_RAD_S};
+use super::{
+    LIFT_MAX_ACCEL_RAD_S2, MotionPlanner, Planned, SIDE_GRIP_MAX_ACCEL_RAD_S2, SIDE_GRIP_MAX_RAD_S,
+};
 use crate::error::MotionError;
 
 /// How fast a segment may go: by what the cup holds while it runs.
@@ -17,6 +19,19 @@ enum Carry {
     Holding,
     /// A side grip's carry: at most [`SIDE_GRIP_MAX_RAD_S`] and [`SIDE_GRIP_MAX_ACCEL_RAD_S2`].
     Gentle,
+    /// A top grip lifted straight up off where it lay: at most `Tuning::holding_max_rad_s`, and
+    /// [`LIFT_MAX_ACCEL_RAD_S2`].
+    Lift,
+}
+
+/// The waypoints whose segments are timed other than by the pump state: the segment into
+/// waypoint `i` is [`Carry::Gentle`] if `gentle` holds `i`, else [`Carry::Lift`] if `lift` does.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub(super) struct Slow {
+    /// A side grip's carry.
+    pub gentle: std::ops::Range<usize>,
+    /// A top grip's lift off the board.
+    pub lift: std::ops::Range<usize>,
 }
 
 impl MotionPlanner<'_> {
@@ -26,17 +41,19 @@ impl MotionPlanner<'_> {
         pump_on: bool,
         route: Vec<Waypoint>,
     ) -> Result<Planned, MotionError> {
-        self.finish_gentle(q0, pump_on, route, 0..0)
+        self.finish_gentle(q0, pump_on, route, &Slow::default())
     }
 
-    /// Like [`finish`](Self::finish), with the segments into the waypoints of `slow` (a side
-    /// grip's carry, which peels under a swing) timed as [`Carry::Gentle`].
+    /// Like [`finish`](Self::finish), with the segments into the waypoints of `slow.gentle` (a
+    /// side grip's carry, which peels under a swing) timed as [`Carry::Gentle`] and those of
+    /// `slow.lift` (a top grip pulled straight up, which only loads the seal in tension) as
+    /// [`Carry::Lift`].
     pub(super) fn finish_gentle(
         &self,
         q0: &Joints,
         pump_on: bool,
         route: Vec<Waypoint>,
-        slow: std::ops::Range<usize>,
+        slow: &Slow,
     ) -> Result<Planned, MotionError> {
         let end_q = route.last().map_or(*q0, |w| w.q_rad);
         let start = Waypoint {
@@ -50,8 +67,10 @@ impl MotionPlanner<'_> {
             } else {
                 route[i - 1].pump_on
             };
-            if slow.contains(&i) {
+            if slow.gentle.contains(&i) {
                 Carry::Gentle
+            } else if slow.lift.contains(&i) && before {
+                Carry::Lift
             } else if before {
                 Carry::Holding
             } else {
@@ -72,6 +91,11 @@ impl MotionPlanner<'_> {
             let plan = Plan::through(&from, part, &limits, &options)?;
             let offset_s = knots.last().map_or(0.0, |k| k.t_s);
             let skip = usize::from(!knots.is_empty());
+            // The part's first knot is the last one already there; it starts the part's first
+            // segment, so it takes that segment's ramp (a trapezoid's; 0 otherwise).
+            if let (Some(last), Some(first)) = (knots.last_mut(), plan.knots().first()) {
+                last.ramp_s = first.ramp_s;
+            }
             knots.extend(plan.knots().iter().skip(skip).map(|k| Knot {
                 t_s: offset_s + k.t_s,
                 ..*k
@@ -97,6 +121,13 @@ impl MotionPlanner<'_> {
             Carry::Gentle => {
                 options.max_accel_rad_s2 = options.max_accel_rad_s2.min(SIDE_GRIP_MAX_ACCEL_RAD_S2);
                 SIDE_GRIP_MAX_RAD_S
+            }
+            Carry::Lift => {
+                // Above the configured loaded bound, never above the empty arm's.
+                options.max_accel_rad_s2 = LIFT_MAX_ACCEL_RAD_S2
+                    .max(options.max_accel_rad_s2)
+                    .min(options.max_accel_empty_rad_s2);
+                self.cfg.tuning.holding_max_rad_s
             }
         };
         for v in &mut limits.max_rad_s {

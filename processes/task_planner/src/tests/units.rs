@@ -403,6 +403,54 @@ fn a_column_top_near_the_base_is_not_reached_through_the_column() {
 }
 
 #[test]
+fn a_top_grip_is_lifted_straight_up_harder_than_it_is_carried() {
+    let cfg = cfg();
+    let s = cfg.block_size_mm;
+    let block = seen(BlockColor::Black, 40.0, -170.0, s);
+    let planned = MotionPlanner::new(&cfg, &scene(vec![block]))
+        .pick(&hold_q(&cfg), &block, &first_layer(&cfg))
+        .expect("a route");
+    let plan = &planned.plan;
+    let loaded = cfg.plan_options.max_accel_rad_s2;
+    let lift = crate::motion::LIFT_MAX_ACCEL_RAD_S2;
+    assert!(lift > loaded && lift <= cfg.plan_options.max_accel_empty_rad_s2);
+    let (mut lifts, mut carries) = (0, 0);
+    for (segment, pair) in plan.knots().windows(2).enumerate() {
+        if !pair[0].pump_on || pair[0].q_rad == pair[1].q_rad {
+            continue;
+        }
+        let accel = plan.peak_accel_rad_s2(segment).expect("a segment");
+        let hardest = accel.iter().copied().fold(0.0, f64::max);
+        let (a, b) = (
+            cfg.arm.fk(&pair[0].q_rad).translation_mm,
+            cfg.arm.fk(&pair[1].q_rad).translation_mm,
+        );
+        // Straight up off the board: the lift, at most its own bound, above the carry's.
+        if (a.x - b.x).hypot(a.y - b.y) < 1.5 && b.z > a.z && a.z < 3.0 * s {
+            lifts += 1;
+            assert!(
+                hardest <= lift * (1.0 + 1e-9),
+                "segment {segment}: {hardest}"
+            );
+            assert!(
+                hardest > loaded,
+                "segment {segment} lifts at only {hardest} rad/s^2"
+            );
+        } else {
+            carries += 1;
+            assert!(
+                hardest <= loaded * (1.0 + 1e-9),
+                "segment {segment}: {hardest}"
+            );
+        }
+    }
+    assert!(
+        lifts >= 1 && carries >= 1,
+        "{lifts} lifts, {carries} carries"
+    );
+}
+
+#[test]
 fn a_held_block_is_carried_no_faster_than_the_holding_cap() {
     let cfg = cfg();
     let s = cfg.block_size_mm;

@@ -299,16 +299,19 @@ mod tests {
                 t_s: 0.0,
                 q_rad: q0,
                 pump_on: false,
+                ramp_s: 0.0,
             },
             Knot {
                 t_s: 0.5,
                 q_rad: [(q0[0] + q1[0]) / 2.0, q0[1], q0[2], q0[3], q0[4], q0[5]],
                 pump_on: true,
+                ramp_s: 0.0,
             },
             Knot {
                 t_s: 1.0,
                 q_rad: q1,
                 pump_on: true,
+                ramp_s: 0.0,
             },
         ];
         let plan = Plan::from_knots(&knots, TimeScaling::Cubic).unwrap();

@@ -112,7 +112,7 @@ impl Planner {
                 support_z_mm: 0.0,
                 yaw_rad: 0.0,
             })
-            .find_map(|dest| motion.place(q, &dest).ok());
+            .find_map(|dest| motion.set_down(q, &dest).ok());
         match planned {
             Some(planned) => {
                 self.message = "setting the held block down".to_owned();

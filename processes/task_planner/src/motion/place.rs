@@ -8,6 +8,9 @@ use super::{ARRIVED_S, MotionPlanner, Obstacle, PlacePoses, Planned, Slow, wp};
 use crate::error::MotionError;
 use crate::task::Dest;
 
+/// Rises tried (each by the clearance) to lift a block found in the cup clear of what it hides.
+const SET_DOWN_RISES: u32 = 6;
+
 impl MotionPlanner<'_> {
     /// Seed Eq. 14: from the pre-place pose `p_r` (or from anywhere, through it), set the held
     /// block down at `dest`, back off and go to the holding pose `p_h`.
@@ -53,6 +56,46 @@ impl MotionPlanner<'_> {
             what: "block to the pre-place pose",
             detail: "no placement".to_owned(),
         }))
+    }
+
+    /// Sets a block the cup already holds (found there on a restart) down at `dest`: as
+    /// [`place`](Self::place), else lifted straight up first, out of the clearance of whatever
+    /// stands hidden under it (the arm stopped where a carry brought it, as close above the
+    /// stack as a pre-place pose). The rise goes away from everything below the cup and is not
+    /// checked against the blocks; the held block must hang safely along it.
+    ///
+    /// # Errors
+    ///
+    /// [`MotionError`] of the direct placement when no rise helps.
+    pub fn set_down(&self, q0: &Joints, dest: &Dest) -> Result<Planned, MotionError> {
+        let direct = match self.place(q0, dest) {
+            Ok(planned) => return Ok(planned),
+            Err(e) => e,
+        };
+        let z0 = self.cfg.arm.fk(q0).translation_mm.z;
+        let step_mm = self.cfg.tuning.clearance_mm;
+        for k in 1..=SET_DOWN_RISES {
+            let up = match self.raised(q0, z0 + step_mm * f64::from(k)) {
+                Ok(up) if self.cfg.arm.fk(&up).translation_mm.z > z0 + 1.0 => up,
+                _ => continue,
+            };
+            let Ok(rise) = self.straight(q0, &up, true, true) else {
+                continue;
+            };
+            if !rise.iter().all(|w| self.grip_upright(&w.q_rad)) {
+                continue;
+            }
+            for poses in self.place_options(&up, dest)? {
+                let mut route = rise.clone();
+                let attempt = self
+                    .arrive(&up, &poses, &mut route)
+                    .and_then(|()| self.place_from(q0, dest, route, &poses));
+                if let Ok(planned) = attempt {
+                    return Ok(planned);
+                }
+            }
+        }
+        Err(direct)
     }
 
     /// The rest of a placement once `route` (from `q0`) has brought the held block to the

@@ -235,7 +235,7 @@ impl MotionPlanner<'_> {
     /// Whether a held block hangs safely at `q`: the cup never points up, and once it tilts
     /// past 18 degrees it tilts toward its rigid support (cup frame -x), which then bears the
     /// block's moment (a top grip tilted sideways peels off the cup).
-    fn grip_upright(&self, q: &Joints) -> bool {
+    pub(super) fn grip_upright(&self, q: &Joints) -> bool {
         let cup = self.cfg.arm.fk(q);
         let axis = cup.rotation * Vector3::z();
         let x = cup.rotation * Vector3::x();

@@ -233,3 +233,40 @@ fn refused_plans_are_retried_then_fail() {
     assert_eq!(refused, 3);
     assert_eq!(planner.task_step(), TaskStep::Failed);
 }
+
+/// Killed right after sending the pick of the `k`-th block, a planner leaves the arm to finish
+/// that pick: it stops holding the block at the pre-place pose over the stack (or beside it),
+/// as close above the hidden tower as a placement goes. The restarted planner must lift it
+/// clear, set it down and finish.
+#[test]
+fn a_planner_restarted_with_a_block_in_the_cup_over_the_stack_sets_it_down_and_finishes() {
+    let cfg = cfg();
+    for (seed, k) in [(55, 2), (56, 2), (57, 1), (57, 4), (59, 2), (60, 2)] {
+        let mut cell = FakeCell::new(
+            &cfg,
+            random_scene(seed, seed % 2 == 0, &cfg),
+            hold_q(&cfg),
+            seed,
+        );
+        let mut first = Planner::new(cfg.clone(), Task::Stack, 1);
+        let (_, t) = drive(&mut first, &mut cell, 0, 200.0, |_, cell, out| {
+            usize::from(out.status.blocks_placed) >= k && out.plan.is_some() && !cell.holding()
+        });
+        drop(first);
+        let mut second = Planner::new(cfg.clone(), Task::Stack, 10_000);
+        let (run, _) = drive(&mut second, &mut cell, t, 200.0, |_, _, _| false);
+        assert_eq!(
+            run.step,
+            TaskStep::Done,
+            "seed {seed}, killed after the pick of block {k}: {:?}",
+            run.failed_reason()
+        );
+        assert_stacked(&cell, &cfg.colors, &cfg);
+        // Its first plan carries the block it found in the cup.
+        let first_plan = run.plans.first().expect("the restarted planner planned");
+        assert!(
+            first_plan.plan.knots()[0].pump_on,
+            "seed {seed}: no block in the cup"
+        );
+    }
+}

@@ -40,6 +40,9 @@ pub enum CalibrateStep {
     Auto(AutoArgs),
     /// Learn the colour model from labelled frames; score the detector on every labelled frame.
     Colors(ColorsArgs),
+    /// The lab's bench session for the virtual cell's camera: chessboard views, the empty board
+    /// and plates at heights, rendered through it; the calibration from those images alone.
+    Lab(crate::calibrate_lab::LabArgs),
 }
 
 impl CalibrateStep {
@@ -50,6 +53,7 @@ impl CalibrateStep {
             Self::Register(a) | Self::Depth(a) | Self::Extrinsic(a) => a.json,
             Self::Auto(a) => a.json,
             Self::Colors(a) => a.json,
+            Self::Lab(a) => a.json,
         }
     }
 }
@@ -169,6 +173,7 @@ pub fn calibrate(config: &Path, args: &CalibrateArgs) -> Result<String, CliError
         CalibrateStep::Extrinsic(a) => extrinsic(config, a),
         CalibrateStep::Auto(a) => auto(config, a),
         CalibrateStep::Colors(a) => crate::colors_cmd::colors(config, a),
+        CalibrateStep::Lab(a) => crate::calibrate_lab::lab(config, a),
     }
 }
 

@@ -12,6 +12,7 @@ use clap::{Parser, Subcommand};
 
 mod arm_link;
 mod calibrate_cmd;
+mod calibrate_lab;
 mod colors_cmd;
 mod detect_cmd;
 pub mod eval;
@@ -64,7 +65,7 @@ pub enum Command {
     Arm(ArmArgs),
     /// Find the blocks in an RGB + depth frame: colour, world position, layer (seed VI).
     Detect(DetectArgs),
-    /// Calibrate the camera: intrinsic, register, depth, extrinsic, auto, colors (seed V).
+    /// Calibrate the camera: intrinsic, register, depth, extrinsic, auto, colors (seed V), lab.
     Calibrate(CalibrateArgs),
     /// Record a run (arm/state, task/status, camera/frame, vision/blocks) until Ctrl-C, then
     /// write joints.csv and the pictures (joints, gripper path, jitter, final frame) into --out.

@@ -110,6 +110,42 @@ pub fn calibrate_camera(
     rng: &mut ChaCha8Rng,
     buf: &mut Buffers,
 ) -> Result<LabCalibration, EvalError> {
+    let geometry = calibrate_geometry(renderer, cell, plan, rng, buf)?;
+    // 4. The colour model from labelled training scenes.
+    let (colors, training_blocks) = learn_colors(renderer, plan, rng, buf)?;
+    Ok(LabCalibration {
+        calibration: geometry.calibration,
+        colors,
+        chessboard_views_used: geometry.chessboard_views_used,
+        intrinsic_rms_px: geometry.intrinsic_rms_px,
+        fiducials_matched: geometry.fiducials_matched,
+        training_blocks,
+    })
+}
+
+/// What the lab's geometric calibration found for one camera.
+#[derive(Debug, Clone)]
+pub struct LabGeometry {
+    /// The calibration the detector uses.
+    pub calibration: Calibration,
+    /// Chessboard views in which the whole pattern was found.
+    pub chessboard_views_used: u32,
+    /// RMS of the intrinsic fit, px.
+    pub intrinsic_rms_px: f64,
+    /// Reference discs matched by the automatic calibration.
+    pub fiducials_matched: usize,
+}
+
+/// Steps 1 to 3 of [`calibrate_camera`], the colour model left out: the intrinsics from
+/// chessboard views, the automatic calibration on the empty board, the registration's parallax
+/// from the chessboard held flat at several heights.
+pub fn calibrate_geometry(
+    renderer: &mut Renderer,
+    cell: &rt_config::CellConfig,
+    plan: &LabPlan,
+    rng: &mut ChaCha8Rng,
+    buf: &mut Buffers,
+) -> Result<LabGeometry, EvalError> {
     // 1. Intrinsics from chessboard views.
     let mut views: Vec<Vec<u8>> = Vec::with_capacity(plan.chessboard_views);
     for _ in 0..plan.chessboard_views {
@@ -152,15 +188,11 @@ pub fn calibrate_camera(
     let (calibration, report) = vision::auto::auto_calibrate(buf.frame()?, &inputs)?;
     // 3. The registration's parallax from the chessboard held flat at several heights.
     let calibration = super::parallax::refine(renderer, &calibration, &report, plan, rng, buf)?;
-    // 4. The colour model from labelled training scenes.
-    let (colors, training_blocks) = learn_colors(renderer, plan, rng, buf)?;
-    Ok(LabCalibration {
+    Ok(LabGeometry {
         calibration,
-        colors,
         chessboard_views_used: intr.images_used,
         intrinsic_rms_px: intr.rms_px,
         fiducials_matched: report.fiducials_matched,
-        training_blocks,
     })
 }
 

@@ -14,8 +14,9 @@ use std::time::{Duration, Instant};
 use crate::{Proc, test_cell_file};
 
 /// The binaries of the full set, as `scripts/rexarm-up` runs them.
-pub const SET_BINARIES: [&str; 6] = [
+pub const SET_BINARIES: [&str; 7] = [
     "supervisor",
+    "rexarm",
     "virtual_cell",
     "servo_loop",
     "camera_ingest",
@@ -44,8 +45,9 @@ pub fn release_bin_dir() -> PathBuf {
     for name in SET_BINARIES {
         assert!(
             dir.join(name).is_file(),
-            "{} is not built: run `cargo build --release --locked -p supervisor -p virtual_cell \
-             -p servo_loop -p camera_ingest -p block_detector -p task_planner` first (scripts/test does)",
+            "{} is not built: run `cargo build --release --locked -p supervisor -p rexarm \
+             -p virtual_cell -p servo_loop -p camera_ingest -p block_detector -p task_planner` \
+             first (scripts/test does)",
             dir.join(name).display()
         );
     }

@@ -17,6 +17,8 @@ pub const CAMERA_INGEST: &str = "camera_ingest";
 pub const BLOCK_DETECTOR: &str = "block_detector";
 /// The planner.
 pub const TASK_PLANNER: &str = "task_planner";
+/// The command that calibrates the virtual cell's camera before the set starts.
+pub const LAB: &str = "rexarm";
 /// Every name, in launch order.
 pub const ALL: [&str; 5] = [
     VIRTUAL_CELL,
@@ -80,9 +82,19 @@ pub struct Args {
     /// The virtual cell's random scene (`virtual_cell --scene-seed`).
     #[arg(long)]
     pub scene_seed: Option<u64>,
-    /// block_detector's calibration file instead of `--auto-calibrate`.
+    /// block_detector's calibration file. Without it, on the virtual cell the lab's calibration
+    /// of its camera is made first (`rexarm calibrate lab`, into RUN/sim/calibration.toml); on
+    /// the real cell block_detector calibrates itself from the first frame (`--auto-calibrate`).
     #[arg(long)]
     pub calib: Option<PathBuf>,
+    /// On the virtual cell without `--calib`: block_detector calibrates itself from the first
+    /// frame (nominal intrinsics) instead of using the lab's calibration.
+    #[arg(long, conflicts_with = "calib")]
+    pub auto_calibrate: bool,
+    /// The virtual cell's seed (`virtual_cell --seed`: its camera's hidden rig, the fault
+    /// injector, the room's light); the lab calibrates that camera.
+    #[arg(long, default_value_t = 1)]
+    pub cell_seed: u64,
     /// No planner: keep the set up until Ctrl-C or SIGTERM.
     #[arg(long)]
     pub no_planner: bool,
@@ -104,6 +116,17 @@ pub struct Args {
     pub verbose: bool,
 }
 
+/// A command run to its end before the set starts.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Prelude {
+    /// What it is, for the logs.
+    pub what: &'static str,
+    /// The executable.
+    pub program: PathBuf,
+    /// Its arguments.
+    pub args: Vec<String>,
+}
+
 /// One process to launch: its spec for the core and how to start it.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Launch {
@@ -123,6 +146,36 @@ impl Args {
             grace_ns: self.grace_ms.saturating_mul(1_000_000),
             ..Policy::default()
         }
+    }
+
+    /// Where the lab's calibration of the virtual camera goes, when the run makes one.
+    fn lab_calibration_file(&self) -> Option<PathBuf> {
+        (!self.real && self.calib.is_none() && !self.auto_calibrate)
+            .then(|| self.run_dir.join("sim").join("calibration.toml"))
+    }
+
+    /// What runs before the set: on the virtual cell without `--calib`, the lab's calibration
+    /// of its camera (`rexarm calibrate lab`, a second or so).
+    pub fn preludes(&self, bin_dir: &Path) -> Vec<Prelude> {
+        self.lab_calibration_file()
+            .map(|out| Prelude {
+                what: "the lab's calibration of the virtual camera",
+                program: bin_dir.join(LAB),
+                args: [
+                    "--config",
+                    &path_arg(&self.config),
+                    "calibrate",
+                    "lab",
+                    "--seed",
+                    &self.cell_seed.to_string(),
+                    "--out",
+                    &path_arg(&out),
+                ]
+                .map(str::to_owned)
+                .to_vec(),
+            })
+            .into_iter()
+            .collect()
     }
 
     /// The processes to start, in launch order, with their arguments.
@@ -157,7 +210,8 @@ impl Args {
             v
         };
         if !self.real {
-            let mut a = base(&["--run-dir", &path_arg(&sim)]);
+            let seed = self.cell_seed.to_string();
+            let mut a = base(&["--run-dir", &path_arg(&sim), "--seed", &seed]);
             if let Some(seed) = self.scene_seed {
                 a.extend(["--scene-seed".to_owned(), seed.to_string()]);
             }
@@ -182,7 +236,11 @@ impl Args {
                 base(&["--source", "virtual"])
             },
         );
-        let calib = self.calib.as_deref().map(path_arg);
+        let calib = self
+            .calib
+            .clone()
+            .or_else(|| self.lab_calibration_file())
+            .map(|p| path_arg(&p));
         push(
             BLOCK_DETECTOR,
             Role::Service,
@@ -263,14 +321,25 @@ mod tests {
         let args = |i: usize| l[i].args.join(" ");
         assert_eq!(
             args(0),
-            "--config c.toml --namespace ns1 --run-dir R/sim --scene-seed 7"
+            "--config c.toml --namespace ns1 --run-dir R/sim --seed 1 --scene-seed 7"
         );
         assert_eq!(
             args(1),
             "--config c.toml --namespace ns1 --ports R/sim/ports.toml"
         );
         assert_eq!(args(2), "--config c.toml --namespace ns1 --source virtual");
-        assert_eq!(args(3), "--config c.toml --namespace ns1 --auto-calibrate");
+        assert_eq!(
+            args(3),
+            "--config c.toml --namespace ns1 --calib R/sim/calibration.toml"
+        );
+        // The lab calibrates the virtual camera into that file first.
+        let pre = a.preludes(Path::new("/b"));
+        assert_eq!(pre.len(), 1);
+        assert_eq!(pre[0].program, PathBuf::from("/b/rexarm"));
+        assert_eq!(
+            pre[0].args.join(" "),
+            "--config c.toml calibrate lab --seed 1 --out R/sim/calibration.toml"
+        );
         assert_eq!(
             args(4),
             "--config c.toml --namespace ns1 --task pick-stack --summary R/summary.json --colors red,green,blue"
@@ -282,6 +351,7 @@ mod tests {
     #[test]
     fn real_set_has_no_cell_and_no_virtual_ports() {
         let a = parse(&["--real", "--no-planner", "--calib", "cal.toml"]);
+        assert!(a.preludes(Path::new("/b")).is_empty());
         let l = a.launches(Path::new("/b")).unwrap();
         let names: Vec<_> = l.iter().map(|l| l.spec.name.as_str()).collect();
         assert_eq!(names, [SERVO_LOOP, CAMERA_INGEST, BLOCK_DETECTOR]);
@@ -295,11 +365,11 @@ mod tests {
 
     #[test]
     fn extra_arguments_go_to_the_named_process() {
-        let a = parse(&["--extra", "virtual_cell=--status-corrupt 0.01  --seed 3"]);
+        let a = parse(&["--extra", "virtual_cell=--status-corrupt 0.01  --no-camera"]);
         let l = a.launches(Path::new("/b")).unwrap();
         assert!(
             l[0].args
-                .ends_with(&["--status-corrupt", "0.01", "--seed", "3"].map(String::from))
+                .ends_with(&["--status-corrupt", "0.01", "--no-camera"].map(String::from))
         );
         let bad = parse(&["--no-planner", "--extra", "task_planner=--x"]);
         let e = bad.launches(Path::new("/b")).unwrap_err().to_string();
@@ -314,6 +384,23 @@ mod tests {
                 .to_string()
                 .contains("NAME=ARGS")
         );
+    }
+
+    #[test]
+    fn the_virtual_camera_may_calibrate_itself_or_load_a_file() {
+        let a = parse(&["--auto-calibrate", "--cell-seed", "4"]);
+        assert!(a.preludes(Path::new("/b")).is_empty());
+        let l = a.launches(Path::new("/b")).unwrap();
+        assert!(l[0].args.ends_with(&["--seed".to_owned(), "4".to_owned()]));
+        assert!(l[3].args.ends_with(&["--auto-calibrate".to_owned()]));
+        let a = parse(&["--calib", "cal.toml"]);
+        assert!(a.preludes(Path::new("/b")).is_empty());
+        let l = a.launches(Path::new("/b")).unwrap();
+        assert!(
+            l[3].args
+                .ends_with(&["--calib".to_owned(), "cal.toml".to_owned()])
+        );
+        assert!(Args::try_parse_from(["supervisor", "--calib", "c", "--auto-calibrate"]).is_err());
     }
 
     #[test]

@@ -40,6 +40,18 @@ pub enum SetupError {
         /// Its live services.
         services: Vec<String>,
     },
+    /// A command that runs before the set (the lab's calibration) failed.
+    #[error("{what} ({program} {args}) failed: {reason}")]
+    Prelude {
+        /// What it is.
+        what: &'static str,
+        /// The executable.
+        program: PathBuf,
+        /// Its arguments, joined.
+        args: String,
+        /// Its exit status and the end of its output.
+        reason: String,
+    },
     /// The bin directory could not be found.
     #[error("cannot tell where the binaries are ({0}); pass --bin-dir")]
     BinDir(String),

@@ -15,7 +15,7 @@ pub mod report;
 mod shell;
 
 use std::os::unix::fs::PermissionsExt;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 pub use cli::Args;
 pub use error::{Error, RunError, SetupError};
@@ -41,20 +41,13 @@ pub fn run(args: &Args) -> Result<u8, Error> {
             .ok_or_else(|| SetupError::BinDir("no path of the supervisor's own binary".into()))?,
     };
     let launches = args.launches(&bin_dir)?;
-    for l in &launches {
-        let meta = std::fs::metadata(&l.program).map_err(|e| SetupError::Binary {
-            name: l.spec.name.clone(),
-            path: l.program.clone(),
-            reason: e.to_string(),
-        })?;
-        if !meta.is_file() || meta.permissions().mode() & 0o111 == 0 {
-            return Err(SetupError::Binary {
-                name: l.spec.name.clone(),
-                path: l.program.clone(),
-                reason: "not an executable file".into(),
-            }
-            .into());
-        }
+    let preludes = args.preludes(&bin_dir);
+    let programs = launches
+        .iter()
+        .map(|l| (l.spec.name.as_str(), &l.program))
+        .chain(preludes.iter().map(|p| (cli::LAB, &p.program)));
+    for (name, program) in programs {
+        check_binary(name, program)?;
     }
     // Leftovers of a crashed earlier run must not stop this one; a live set on the same
     // namespace would fight over the services, so that is refused.
@@ -89,6 +82,10 @@ pub fn run(args: &Args) -> Result<u8, Error> {
         move |source| RunError::Io { path, source }
     };
     std::fs::create_dir_all(&logs).map_err(io(&logs))?;
+    std::fs::create_dir_all(args.run_dir.join("sim")).map_err(io(&args.run_dir))?;
+    for prelude in &preludes {
+        run_prelude(prelude, &logs)?;
+    }
     tracing::info!(
         "supervising {} processes from {} on namespace `{}`; logs in {}",
         launches.len(),
@@ -125,4 +122,55 @@ pub fn run(args: &Args) -> Result<u8, Error> {
         json.display()
     );
     Ok(outcome.code)
+}
+
+/// Fails unless `program` is an executable file.
+fn check_binary(name: &str, program: &Path) -> Result<(), SetupError> {
+    let meta = std::fs::metadata(program).map_err(|e| SetupError::Binary {
+        name: name.to_owned(),
+        path: program.to_path_buf(),
+        reason: e.to_string(),
+    })?;
+    if !meta.is_file() || meta.permissions().mode() & 0o111 == 0 {
+        return Err(SetupError::Binary {
+            name: name.to_owned(),
+            path: program.to_path_buf(),
+            reason: "not an executable file".into(),
+        });
+    }
+    Ok(())
+}
+
+/// Runs `prelude` to its end, its output into `logs/prelude.log`.
+fn run_prelude(prelude: &cli::Prelude, logs: &Path) -> Result<(), Error> {
+    let log = logs.join("prelude.log");
+    tracing::info!("{}: {}", prelude.what, prelude.args.join(" "));
+    let failed = |reason: String| SetupError::Prelude {
+        what: prelude.what,
+        program: prelude.program.clone(),
+        args: prelude.args.join(" "),
+        reason,
+    };
+    let out = std::process::Command::new(&prelude.program)
+        .args(&prelude.args)
+        .output()
+        .map_err(|e| failed(e.to_string()))?;
+    let text = format!(
+        "{}{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    std::fs::write(&log, &text).map_err(|source| RunError::Io {
+        path: log.clone(),
+        source,
+    })?;
+    if !out.status.success() {
+        let tail: Vec<&str> = text.lines().rev().take(6).collect();
+        let tail: Vec<&str> = tail.into_iter().rev().collect();
+        return Err(failed(format!("{}: {}", out.status, tail.join(" | "))).into());
+    }
+    for line in text.lines() {
+        tracing::info!("{line}");
+    }
+    Ok(())
 }

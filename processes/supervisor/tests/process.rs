@@ -40,6 +40,18 @@ serve() { while :; do sleep 0.05; done; }
 /// Ready, then runs until stopped.
 const SERVE: &str = "ready\nserve\n";
 
+/// The fake lab calibration (`rexarm calibrate lab ... --out FILE`): notes its arguments and the
+/// order, writes FILE, exits.
+const LAB: &str = r#"#!/bin/sh
+S="$FAKE_STATE"
+echo "$*" > "$S/rexarm.args"
+echo "rexarm start $(date +%s%N)" >> "$S/order"
+LAB_FAILS
+while [ $# -gt 0 ]; do [ "$1" = "--out" ] && echo "version = 1" > "$2"; shift; done
+echo "wrote the calibration"
+echo "rexarm done $(date +%s%N)" >> "$S/order"
+"#;
+
 struct Fixture {
     dir: tempfile::TempDir,
     ns: String,
@@ -61,6 +73,9 @@ impl Fixture {
             std::fs::write(&p, format!("{PRELUDE}{body}")).unwrap();
             std::fs::set_permissions(&p, std::fs::Permissions::from_mode(0o755)).unwrap();
         }
+        let p = dir.path().join("bin").join("rexarm");
+        std::fs::write(&p, LAB.replace("LAB_FAILS", "")).unwrap();
+        std::fs::set_permissions(&p, std::fs::Permissions::from_mode(0o755)).unwrap();
         let ns = ServiceNames::isolated(tag).unwrap().namespace().to_owned();
         Self { dir, ns }
     }
@@ -243,7 +258,8 @@ fn launches_in_order_echoes_the_planner_stops_in_reverse_and_exits_with_its_resu
     );
     let order = f.order();
     let ev = |n: &str, e: &str| (n.to_owned(), e.to_owned());
-    let mut want = Vec::new();
+    // The lab's calibration of the virtual camera runs to its end before anything starts.
+    let mut want = vec![ev("rexarm", "start"), ev("rexarm", "done")];
     for n in NAMES {
         want.push(ev(n, "start"));
         want.push(ev(n, "ready"));
@@ -260,10 +276,17 @@ fn launches_in_order_echoes_the_planner_stops_in_reverse_and_exits_with_its_resu
     assert_eq!(
         args("virtual_cell").trim(),
         format!(
-            "--config {c} --namespace {ns} --run-dir {}/sim --scene-seed 5",
+            "--config {c} --namespace {ns} --run-dir {}/sim --seed 1 --scene-seed 5",
             run.display()
         )
     );
+    let cal = format!("{}/sim/calibration.toml", run.display());
+    assert_eq!(
+        args("rexarm").trim(),
+        format!("--config {c} calibrate lab --seed 1 --out {cal}")
+    );
+    assert!(Path::new(&cal).is_file());
+    assert!(f.log("prelude").contains("wrote the calibration"));
     assert_eq!(
         args("servo_loop").trim(),
         format!(
@@ -272,7 +295,13 @@ fn launches_in_order_echoes_the_planner_stops_in_reverse_and_exits_with_its_resu
         )
     );
     assert!(args("camera_ingest").contains("--source virtual"));
-    assert!(args("block_detector").contains("--auto-calibrate"));
+    assert!(
+        args("block_detector")
+            .trim()
+            .ends_with(&format!("--calib {cal}")),
+        "{}",
+        args("block_detector")
+    );
     assert!(
         args("task_planner").trim().ends_with(&format!(
             "--task pick-stack --summary {}/summary.json --colors red,green,blue",
@@ -454,6 +483,39 @@ fn sigint_stops_a_set_with_a_task_with_130() {
     want.reverse();
     assert_eq!(stops, want);
     assert_all_gone(&f);
+}
+
+#[test]
+fn a_failed_lab_calibration_stops_the_run_before_anything_starts() {
+    let f = Fixture::new("sup-lab", &[]);
+    let failing = LAB.replace(
+        "LAB_FAILS",
+        "echo \"rexarm: c.toml: camera.fx_px = -1: must be finite and positive\" >&2; exit 1",
+    );
+    std::fs::write(f.dir.path().join("bin").join("rexarm"), failing).unwrap();
+    let mut sup = f.start(&[]);
+    assert_eq!(sup.wait(SECS), Some(1), "{}", sup.text());
+    let out = sup.text();
+    assert!(
+        out.contains("the lab's calibration of the virtual camera")
+            && out.contains("camera.fx_px = -1"),
+        "{out}"
+    );
+    assert_eq!(f.order(), [("rexarm".to_owned(), "start".to_owned())]);
+    // With a calibration file given, or --auto-calibrate, there is no lab step.
+    for extra in [["--calib", "c.toml"].as_slice(), &["--auto-calibrate"]] {
+        let f = Fixture::new("sup-nolab", &[]);
+        let mut sup = f.start(&[&["--no-planner"], extra].concat());
+        sup.wait_for("ready: supervisor", SECS);
+        sup.signal(libc::SIGTERM);
+        sup.wait(SECS);
+        assert!(f.order().iter().all(|(n, _)| n != "rexarm"), "{extra:?}");
+        let detector = std::fs::read_to_string(f.state().join("block_detector.args")).unwrap();
+        assert!(
+            detector.trim().ends_with(extra.last().unwrap()),
+            "{detector}"
+        );
+    }
 }
 
 #[test]

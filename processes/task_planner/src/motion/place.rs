@@ -108,11 +108,11 @@ impl MotionPlanner<'_> {
         poses: &PlacePoses,
     ) -> Result<Planned, MotionError> {
         let s = self.cfg.block_size_mm;
-        // A pause at the pre-place pose (two of the shortest segments) for the servos to catch up
-        // with the plan before the block goes down: following late they round the corner into
-        // the descent, and the block lands off its slot.
+        // A pause at the pre-place pose (one of the shortest segments) for the servos to catch up
+        // with the plan before the block goes down, so they do not round the corner into the
+        // descent.
         route.push(wp(poses.pre, true));
-        route.push(wp(poses.pre, true));
+        let descent = route.len();
         route.extend(self.straight(&poses.pre, &poses.place, true, false)?);
         let released = route.len();
         let mut last = poses.place;
@@ -177,16 +177,19 @@ impl MotionPlanner<'_> {
         result?;
         route.extend(back);
         route.push(wp(hold, false));
-        // A side grip is gentle until it lets go. A top grip is lowered at the carry's bound, not
-        // a lift's: lowered at 60 rad/s² the real set (servo loop, virtual cell and camera in
-        // real time) set layers 2 to 6 down 3 to 6 mm off, and the tower's route failed at layer 7.
+        // A side grip is gentle until it lets go. A top grip is lowered onto its layer straight
+        // down, along the seal's axis, at a lift's bound.
         let slow = Slow {
             gentle: if dest.layer > self.cfg.top_place_layers {
                 0..released
             } else {
                 0..0
             },
-            lift: 0..0,
+            lift: if dest.layer > self.cfg.top_place_layers {
+                0..0
+            } else {
+                descent..released
+            },
         };
         self.finish_gentle(q0, true, route, &slow)
     }

@@ -402,6 +402,28 @@ fn a_column_top_near_the_base_is_not_reached_through_the_column() {
     }
 }
 
+/// The moving segments of `plan` that start with the pump on: each one's index, its hardest
+/// joint's peak acceleration (rad/s²) and the cup's position at its two ends (mm).
+fn loaded_segments(
+    cfg: &PlannerConfig,
+    plan: &trajectory::Plan,
+) -> Vec<(usize, f64, nalgebra::Vector3<f64>, nalgebra::Vector3<f64>)> {
+    plan.knots()
+        .windows(2)
+        .enumerate()
+        .filter(|(_, pair)| pair[0].pump_on && pair[0].q_rad != pair[1].q_rad)
+        .map(|(segment, pair)| {
+            let accel = plan.peak_accel_rad_s2(segment).expect("a segment");
+            (
+                segment,
+                accel.iter().copied().fold(0.0, f64::max),
+                cfg.arm.fk(&pair[0].q_rad).translation_mm,
+                cfg.arm.fk(&pair[1].q_rad).translation_mm,
+            )
+        })
+        .collect()
+}
+
 #[test]
 fn a_top_grip_is_lifted_straight_up_harder_than_it_is_carried() {
     let cfg = cfg();
@@ -415,16 +437,7 @@ fn a_top_grip_is_lifted_straight_up_harder_than_it_is_carried() {
     let lift = crate::motion::LIFT_MAX_ACCEL_RAD_S2;
     assert!(lift > loaded && lift <= cfg.plan_options.max_accel_empty_rad_s2);
     let (mut lifts, mut carries) = (0, 0);
-    for (segment, pair) in plan.knots().windows(2).enumerate() {
-        if !pair[0].pump_on || pair[0].q_rad == pair[1].q_rad {
-            continue;
-        }
-        let accel = plan.peak_accel_rad_s2(segment).expect("a segment");
-        let hardest = accel.iter().copied().fold(0.0, f64::max);
-        let (a, b) = (
-            cfg.arm.fk(&pair[0].q_rad).translation_mm,
-            cfg.arm.fk(&pair[1].q_rad).translation_mm,
-        );
+    for (segment, hardest, a, b) in loaded_segments(&cfg, plan) {
         // Straight up off the board: the lift, at most its own bound, above the carry's.
         if (a.x - b.x).hypot(a.y - b.y) < 1.5 && b.z > a.z && a.z < 3.0 * s {
             lifts += 1;
@@ -448,6 +461,40 @@ fn a_top_grip_is_lifted_straight_up_harder_than_it_is_carried() {
         lifts >= 1 && carries >= 1,
         "{lifts} lifts, {carries} carries"
     );
+}
+
+#[test]
+fn a_top_grip_is_lowered_onto_its_layer_at_the_lift_bound() {
+    let cfg = cfg();
+    let s = cfg.block_size_mm;
+    let block = seen(BlockColor::Black, 40.0, -170.0, s);
+    let motion = MotionPlanner::new(&cfg, &scene(vec![block]));
+    let dest = first_layer(&cfg);
+    let picked = motion.pick(&hold_q(&cfg), &block, &dest).expect("a route");
+    let plan = motion
+        .place(&picked.end_q, &dest)
+        .expect("a placement")
+        .plan;
+    let loaded = cfg.plan_options.max_accel_rad_s2;
+    let lift = crate::motion::LIFT_MAX_ACCEL_RAD_S2;
+    let (mut lowerings, mut carries) = (0, 0);
+    for (segment, hardest, a, b) in loaded_segments(&cfg, &plan) {
+        // Straight down onto the layer: along the seal's axis, at the lift's bound.
+        if (a.x - b.x).hypot(a.y - b.y) < 1.5 && b.z < a.z {
+            lowerings += 1;
+            assert!(
+                hardest <= lift * (1.0 + 1e-9) && hardest > loaded,
+                "segment {segment} lowers at {hardest} rad/s^2"
+            );
+        } else {
+            carries += 1;
+            assert!(
+                hardest <= loaded * (1.0 + 1e-9),
+                "segment {segment}: {hardest}"
+            );
+        }
+    }
+    assert!(lowerings >= 1, "{lowerings} lowerings, {carries} carries");
 }
 
 #[test]

@@ -1,9 +1,9 @@
 //! Helpers for the system tests: find the workspace's real binaries and run them from the
 //! repository root, as an operator would.
 //!
-//! The binaries are built by `cargo build --workspace --bins` (scripts/test does it before
-//! `cargo test`); a test that cannot find one fails with that instruction rather than building it
-//! behind cargo's back.
+//! The binaries are built by `cargo build --workspace --bins`, in the test's profile (scripts/test
+//! builds and tests in release: `cargo build --release` before `cargo test --release`); a test
+//! that cannot find one fails with that instruction rather than building it behind cargo's back.
 #![warn(missing_docs)]
 
 use std::path::{Path, PathBuf};
@@ -40,7 +40,8 @@ pub fn binary(name: &str) -> PathBuf {
     let path = profile_dir.join(name);
     assert!(
         path.is_file(),
-        "{} is not built: run `cargo build --workspace --bins` first (scripts/test does)",
+        "{} is not built: run `cargo build --workspace --bins` in the test's profile first \
+         (scripts/test builds with --release)",
         path.display()
     );
     path

@@ -12,6 +12,7 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use render::{CellGeometry, Renderer, Rig};
 use serde_json::json;
+use vision::calibration::Calibration;
 
 use crate::eval::lab::{Buffers, LabPlan, calibrate_geometry};
 use crate::{CliError, load_config};
@@ -53,8 +54,15 @@ pub fn lab(config: &Path, a: &LabArgs) -> Result<String, CliError> {
             a.seed
         )
     })?;
-    found.calibration.store(&a.out)?;
-    let cal = &found.calibration;
+    // Stamped when and how it was made (the lab's own steps are dated for a deterministic eval).
+    let mut file = found.calibration.file().clone();
+    file.created_utc = vision::calibration::utc_now();
+    file.sources = vec![format!(
+        "rexarm calibrate lab --seed {}: {} rendered chessboard views, the empty board, plates held flat",
+        a.seed, found.chessboard_views_used
+    )];
+    let cal = &Calibration::new(file).map_err(|e| anyhow::anyhow!("the lab calibration: {e}"))?;
+    cal.store(&a.out)?;
     if a.json {
         return Ok(json!({
             "written": a.out.display().to_string(),

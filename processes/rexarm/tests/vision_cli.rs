@@ -248,3 +248,74 @@ fn bad_images_are_clear_errors() {
     assert!(err.contains("512x512, expected 640x480"), "{err}");
     assert_eq!(o.status.code(), Some(1));
 }
+
+/// `rexarm calibrate lab`: the calibration it writes maps the board and the tower's heights into
+/// the virtual camera's image where the camera's hidden rig does, to a fraction of a pixel, and
+/// is stamped with when and how it was made.
+#[test]
+fn calibrate_lab_reads_the_hidden_camera_of_its_seed() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let out = dir.path().join("lab.toml");
+    let seed = 3_u64;
+    let o = rexarm(&[
+        "calibrate",
+        "lab",
+        "--seed",
+        &seed.to_string(),
+        "--out",
+        out.to_str().unwrap(),
+        "--json",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("json");
+    let cal = vision::calibration::Calibration::load(&out).expect("the written calibration loads");
+    assert_eq!(v["id"], format!("{:016x}", cal.id()), "{v}");
+    assert_eq!(v["seed"], seed);
+    assert!(v["chessboard_views_used"].as_u64() >= Some(10), "{v}");
+    assert!(
+        !cal.file().created_utc.starts_with("2026-01-01"),
+        "{}",
+        cal.file().created_utc
+    );
+    assert!(
+        cal.file().sources[0].contains(&format!("--seed {seed}")),
+        "{:?}",
+        cal.file().sources
+    );
+
+    let cell = rt_config::CellConfig::load(workspace().join("config/cell.toml")).expect("cell");
+    let truth = render::Rig::sampled(cell.camera(), seed).expect("rig");
+    let nominal = render::Rig::nominal(cell.camera()).expect("rig");
+    // The worst miss on the board and up to four layers, and at the tower's place up to eight.
+    let mut worst_px = 0.0_f64;
+    let mut tower_worst_px = 0.0_f64;
+    let mut nominal_worst_px = 0.0_f64;
+    for x_mm in [-250.0, -150.0, 0.0, 150.0, 250.0] {
+        for y_mm in [-250.0, 0.0, 250.0] {
+            for z_mm in [0.0, 152.0, 304.0] {
+                let [u, v] = truth.rgb.project_mm([x_mm, y_mm, z_mm]).expect("in view");
+                let (cu, cv) = cal.world_to_rgb(x_mm, y_mm, z_mm).expect("projects");
+                let miss_px = (cu - u).hypot(cv - v);
+                if z_mm <= 152.0 {
+                    worst_px = worst_px.max(miss_px);
+                }
+                if (x_mm, y_mm) == (-150.0, 0.0) {
+                    tower_worst_px = tower_worst_px.max(miss_px);
+                }
+                let [nu, nv] = nominal.rgb.project_mm([x_mm, y_mm, z_mm]).expect("in view");
+                nominal_worst_px = nominal_worst_px.max((nu - u).hypot(nv - v));
+            }
+        }
+    }
+    assert!(worst_px < 1.0, "{worst_px} px off the hidden rig");
+    assert!(tower_worst_px < 1.0, "{tower_worst_px} px off at the tower");
+    // The rig is not the nominal camera, so the match is the calibration's work.
+    assert!(nominal_worst_px > 5.0, "{nominal_worst_px} px");
+
+    // A place it cannot write is an error naming it, and exit status 1.
+    let bad = dir.path().join("missing/dir/lab.toml");
+    let o = rexarm(&["calibrate", "lab", "--out", bad.to_str().unwrap()]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(err.contains("missing/dir"), "{err}");
+}

@@ -1,6 +1,11 @@
-//! Block colour classification: one Gaussian per colour in CIE L*a*b*, learned from labelled
-//! samples (not the seed's dominant-channel rule, which confused pink and red). Lightness varies
-//! most with the lighting, so its variance is learned like the others and floored wider.
+//! Block colour classification: one Gaussian per colour, learned from labelled samples (not the
+//! seed's dominant-channel rule, which confused pink and red), over features that separate the
+//! light from the paint: the natural log of the luminance and the chromaticity in linear light
+//! ([`features`]). A change of exposure moves a sample along the first axis only, so a class's
+//! spread in brightness (the training replays each sample from half to twice as bright) never
+//! widens it into its neighbours' hues, as it did in CIE L*a*b*, where a* and b* scale with the
+//! lightness: a dim, warm-lit violet block read as pink there. Glare (a wash toward white) is
+//! the other way a colour moves; each colour is a mixture of one Gaussian per level of it.
 
 use std::path::Path;
 
@@ -10,46 +15,60 @@ use shared_types::BlockColor;
 
 use crate::error::VisionError;
 
-/// The version of the colour-model file format.
-pub const COLOR_MODEL_VERSION: u32 = 1;
+/// The version of the colour-model file format (2: mixtures over [`features`]; 1 was one
+/// Gaussian per colour in CIE L*a*b*).
+pub const COLOR_MODEL_VERSION: u32 = 2;
 
-/// sRGB bytes to CIE L*a*b* (D65).
-pub fn rgb_to_lab(rgb: [u8; 3]) -> [f64; 3] {
-    let lin = |c: u8| {
-        let c = f64::from(c) / 255.0;
-        if c <= 0.04045 {
-            c / 12.92
-        } else {
-            ((c + 0.055) / 1.055).powf(2.4)
-        }
-    };
-    let (r, g, b) = (lin(rgb[0]), lin(rgb[1]), lin(rgb[2]));
-    let x = (0.412_456_4 * r + 0.357_576_1 * g + 0.180_437_5 * b) / 0.950_47;
-    let y = 0.212_672_9 * r + 0.715_152_2 * g + 0.072_175 * b;
-    let z = (0.019_333_9 * r + 0.119_192 * g + 0.950_304_1 * b) / 1.088_83;
-    let f = |t: f64| {
-        if t > 216.0 / 24389.0 {
-            t.cbrt()
-        } else {
-            (24389.0 / 27.0 * t + 16.0) / 116.0
-        }
-    };
-    let (fx, fy, fz) = (f(x), f(y), f(z));
-    [116.0 * fy - 16.0, 500.0 * (fx - fy), 200.0 * (fy - fz)]
+/// sRGB byte to linear light, 0 ..= 1.
+fn linear(c: u8) -> f64 {
+    let c = f64::from(c) / 255.0;
+    if c <= 0.04045 {
+        c / 12.92
+    } else {
+        ((c + 0.055) / 1.055).powf(2.4)
+    }
 }
 
-/// One colour's Gaussian.
+/// The darkest luminance the features tell apart (a 1-level sRGB grey is 3e-4).
+const MIN_LUMINANCE: f64 = 1e-3;
+
+/// The classifier's features of an sRGB sample: `ln Y` (Y the luminance, linear light, floored
+/// at [`MIN_LUMINANCE`]) and the chromaticity `r / (r + g + b)`, `g / (r + g + b)` in linear
+/// light (a third each for a grey, and for black).
+pub fn features(rgb: [u8; 3]) -> [f64; 3] {
+    let (r, g, b) = (linear(rgb[0]), linear(rgb[1]), linear(rgb[2]));
+    let y = 0.212_672_9 * r + 0.715_152_2 * g + 0.072_175 * b;
+    let sum = r + g + b;
+    let (cr, cg) = if sum > 3.0 * MIN_LUMINANCE {
+        (r / sum, g / sum)
+    } else {
+        (1.0 / 3.0, 1.0 / 3.0)
+    };
+    [y.max(MIN_LUMINANCE).ln(), cr, cg]
+}
+
+/// One Gaussian of a colour's mixture: the colour at one level of glare.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ColorComponent {
+    /// Mean of the [`features`]: `ln Y`, red and green chromaticity.
+    pub mean: [f64; 3],
+    /// Covariance, rows.
+    pub cov: [[f64; 3]; 3],
+    /// Samples it was learned from (its weight in the mixture).
+    pub samples: u32,
+}
+
+/// One colour's mixture: a Gaussian per level of glare ([`WHITE_MIX`]). Glare draws every colour
+/// toward white along a line, and one Gaussian over the whole line would reach past white into
+/// the colours opposite (a washed-out yellow read as blue).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ColorClass {
     /// The colour's name (`black` .. `pink`).
     pub color: String,
-    /// Mean L*, a*, b*.
-    pub mean: [f64; 3],
-    /// Covariance, rows.
-    pub cov: [[f64; 3]; 3],
-    /// Samples it was learned from.
-    pub samples: u32,
+    /// The mixture's Gaussians.
+    pub components: Vec<ColorComponent>,
 }
 
 /// The colour model file (`config/colors.toml`).
@@ -66,19 +85,25 @@ pub struct ColorModelFile {
     pub classes: Vec<ColorClass>,
 }
 
+/// A component ready to score: mean, inverse covariance and `ln(weight) - ln(det) / 2`.
+#[derive(Debug, Clone)]
+struct Prepared {
+    mean: Vector3<f64>,
+    inv_cov: Matrix3<f64>,
+    log_norm: f64,
+}
+
 /// A loaded colour model, ready to classify.
 #[derive(Debug, Clone)]
 pub struct ColorModel {
     file: ColorModelFile,
     colors: Vec<BlockColor>,
-    means: Vec<Vector3<f64>>,
-    inv_cov: Vec<Matrix3<f64>>,
-    log_det: Vec<f64>,
+    mixtures: Vec<Vec<Prepared>>,
 }
 
-/// The floor of each class's standard deviation (L*, a*, b*): lightness varies with the lighting
-/// more than the training frames show.
-const SIGMA_FLOOR: [f64; 3] = [6.0, 2.5, 2.5];
+/// The floor of each component's standard deviation (`ln Y`, the two chromaticities): brightness
+/// varies with the lighting more than the training frames show.
+const SIGMA_FLOOR: [f64; 3] = [0.3, 0.01, 0.01];
 
 /// A labelled training sample: pixels of one block's top face.
 #[derive(Debug, Clone, PartialEq)]
@@ -94,20 +119,13 @@ pub struct LabelledFeatures {
 const GAINS: [f64; 7] = [0.5, 0.65, 0.8, 1.0, 1.25, 1.55, 1.9];
 /// Mixes with white (sRGB) the samples are replayed at: over-exposure and glare wash colours out
 /// toward white before they clip.
-const WHITE_MIX: [f64; 3] = [0.0, 0.25, 0.5];
+const WHITE_MIX: [f64; 4] = [0.0, 0.25, 0.5, 0.75];
 /// White-balance tints (red, blue factors) the samples are replayed at.
 const TINTS: [(f64, f64); 3] = [(1.0, 1.0), (1.07, 0.93), (0.93, 1.07)];
 
-/// The Lab features of an RGB sample under every exposure gain and tint of the augmentation.
-pub fn augmented_lab(rgb: [u8; 3]) -> impl Iterator<Item = [f64; 3]> {
-    let lin = |c: u8| {
-        let c = f64::from(c) / 255.0;
-        if c <= 0.04045 {
-            c / 12.92
-        } else {
-            ((c + 0.055) / 1.055).powf(2.4)
-        }
-    };
+/// The [`features`] of an RGB sample under every exposure gain and tint of the augmentation,
+/// mixed with white by `mix`.
+fn augmented_features(rgb: [u8; 3], mix: f64) -> impl Iterator<Item = [f64; 3]> {
     let enc = |l: f64| {
         let l = l.clamp(0.0, 1.0);
         let s = if l <= 0.003_130_8 {
@@ -117,15 +135,41 @@ pub fn augmented_lab(rgb: [u8; 3]) -> impl Iterator<Item = [f64; 3]> {
         };
         (s * 255.0).round() as u8
     };
-    let (r, g, b) = (lin(rgb[0]), lin(rgb[1]), lin(rgb[2]));
+    let (r, g, b) = (linear(rgb[0]), linear(rgb[1]), linear(rgb[2]));
     GAINS.into_iter().flat_map(move |gain| {
-        TINTS.into_iter().flat_map(move |(tr, tb)| {
-            WHITE_MIX.into_iter().map(move |mix| {
-                let px = [enc(r * gain * tr), enc(g * gain), enc(b * gain * tb)];
-                rgb_to_lab(px.map(|c| (f64::from(c) + mix * (255.0 - f64::from(c))).round() as u8))
-            })
+        TINTS.into_iter().map(move |(tr, tb)| {
+            let px = [enc(r * gain * tr), enc(g * gain), enc(b * gain * tb)];
+            features(px.map(|c| (f64::from(c) + mix * (255.0 - f64::from(c))).round() as u8))
         })
     })
+}
+
+/// The Gaussian of `pts` (at least one), its variances floored at [`SIGMA_FLOOR`].
+fn fit_gaussian(pts: &[[f64; 3]]) -> ColorComponent {
+    let n = pts.len() as f64;
+    let mut mean = Vector3::zeros();
+    for p in pts {
+        mean += Vector3::from(*p);
+    }
+    mean /= n;
+    let mut cov = Matrix3::zeros();
+    for p in pts {
+        let d = Vector3::from(*p) - mean;
+        cov += d * d.transpose();
+    }
+    cov /= n.max(2.0) - 1.0;
+    for (i, floor) in SIGMA_FLOOR.iter().enumerate() {
+        cov[(i, i)] = cov[(i, i)].max(floor * floor);
+    }
+    ColorComponent {
+        mean: [mean.x, mean.y, mean.z],
+        cov: [
+            [cov[(0, 0)], cov[(0, 1)], cov[(0, 2)]],
+            [cov[(1, 0)], cov[(1, 1)], cov[(1, 2)]],
+            [cov[(2, 0)], cov[(2, 1)], cov[(2, 2)]],
+        ],
+        samples: pts.len() as u32,
+    }
 }
 
 impl ColorModel {
@@ -138,42 +182,30 @@ impl ColorModel {
     ) -> Result<Self, VisionError> {
         let mut classes = Vec::new();
         for color in BlockColor::ALL {
-            let pts: Vec<[f64; 3]> = samples
+            let rgb: Vec<[u8; 3]> = samples
                 .iter()
                 .filter(|s| s.color == color)
-                .flat_map(|s| s.rgb.iter())
-                .flat_map(|&rgb| augmented_lab(rgb))
+                .flat_map(|s| s.rgb.iter().copied())
                 .collect();
-            if pts.is_empty() {
+            if rgb.is_empty() {
                 return Err(VisionError::Fit {
                     step: "colour model",
                     reason: format!("no labelled sample of {}", color.name()),
                 });
             }
-            let n = pts.len() as f64;
-            let mut mean = Vector3::zeros();
-            for p in &pts {
-                mean += Vector3::from(*p);
-            }
-            mean /= n;
-            let mut cov = Matrix3::zeros();
-            for p in &pts {
-                let d = Vector3::from(*p) - mean;
-                cov += d * d.transpose();
-            }
-            cov /= n.max(2.0) - 1.0;
-            for (i, floor) in SIGMA_FLOOR.iter().enumerate() {
-                cov[(i, i)] = cov[(i, i)].max(floor * floor);
-            }
+            let components = WHITE_MIX
+                .iter()
+                .map(|&mix| {
+                    let pts: Vec<[f64; 3]> = rgb
+                        .iter()
+                        .flat_map(|&c| augmented_features(c, mix))
+                        .collect();
+                    fit_gaussian(&pts)
+                })
+                .collect();
             classes.push(ColorClass {
                 color: color.name().to_owned(),
-                mean: [mean.x, mean.y, mean.z],
-                cov: [
-                    [cov[(0, 0)], cov[(0, 1)], cov[(0, 2)]],
-                    [cov[(1, 0)], cov[(1, 1)], cov[(1, 2)]],
-                    [cov[(2, 0)], cov[(2, 1)], cov[(2, 2)]],
-                ],
-                samples: pts.len() as u32,
+                components,
             });
         }
         Self::from_file(ColorModelFile {
@@ -197,9 +229,7 @@ impl ColorModel {
             ));
         }
         let mut colors = Vec::new();
-        let mut means = Vec::new();
-        let mut inv_cov = Vec::new();
-        let mut log_det = Vec::new();
+        let mut mixtures = Vec::new();
         for (i, c) in file.classes.iter().enumerate() {
             let color: BlockColor = c
                 .color
@@ -208,26 +238,36 @@ impl ColorModel {
             if colors.contains(&color) {
                 return Err(format!("classes[{i}].color = {:?}: listed twice", c.color));
             }
-            let cov = Matrix3::from_row_slice(&[
-                c.cov[0][0],
-                c.cov[0][1],
-                c.cov[0][2],
-                c.cov[1][0],
-                c.cov[1][1],
-                c.cov[1][2],
-                c.cov[2][0],
-                c.cov[2][1],
-                c.cov[2][2],
-            ]);
-            let det = cov.determinant();
-            let inv = cov
-                .try_inverse()
-                .filter(|_| det > 0.0 && det.is_finite())
-                .ok_or_else(|| format!("classes[{i}].cov ({}): not positive definite", c.color))?;
+            let total: f64 = c.components.iter().map(|k| f64::from(k.samples)).sum();
+            if c.components.is_empty() || total <= 0.0 {
+                return Err(format!(
+                    "classes[{i}].components ({}): none, or no samples",
+                    c.color
+                ));
+            }
+            let mut mixture = Vec::new();
+            for (j, k) in c.components.iter().enumerate() {
+                let cov = Matrix3::from_fn(|r, col| k.cov[r][col]);
+                let det = cov.determinant();
+                let inv = cov
+                    .try_inverse()
+                    .filter(|_| {
+                        det > 0.0 && det.is_finite() && k.mean.iter().all(|m| m.is_finite())
+                    })
+                    .ok_or_else(|| {
+                        format!(
+                            "classes[{i}].components[{j}] ({}): covariance not positive definite",
+                            c.color
+                        )
+                    })?;
+                mixture.push(Prepared {
+                    mean: Vector3::from(k.mean),
+                    inv_cov: inv,
+                    log_norm: (f64::from(k.samples) / total).ln() - 0.5 * det.ln(),
+                });
+            }
             colors.push(color);
-            means.push(Vector3::from(c.mean));
-            inv_cov.push(inv);
-            log_det.push(det.ln());
+            mixtures.push(mixture);
         }
         if colors.is_empty() {
             return Err("classes: empty".into());
@@ -235,9 +275,7 @@ impl ColorModel {
         Ok(Self {
             file,
             colors,
-            means,
-            inv_cov,
-            log_det,
+            mixtures,
         })
     }
 
@@ -261,7 +299,7 @@ impl ColorModel {
     pub fn to_toml(&self) -> Result<String, String> {
         let body = toml::to_string(&self.file).map_err(|e| e.to_string())?;
         Ok(format!(
-            "# rexarm block colour model (Gaussians in CIE L*a*b*), written by `rexarm calibrate colors`.\n{body}"
+            "# rexarm block colour model (a Gaussian mixture per colour over ln Y and linear chromaticity,\n# one Gaussian per level of glare), written by `rexarm calibrate colors`.\n{body}"
         ))
     }
 
@@ -270,26 +308,42 @@ impl ColorModel {
         &self.file
     }
 
-    /// The most likely colour of a Lab feature and its posterior probability (equal priors).
-    pub fn classify(&self, lab: [f64; 3]) -> (BlockColor, f64) {
-        let x = Vector3::from(lab);
-        let mut best = (0usize, f64::NEG_INFINITY);
-        let mut scores = [f64::NEG_INFINITY; 8];
-        for i in 0..self.colors.len() {
-            let d = x - self.means[i];
-            let s = -0.5 * (d.transpose() * self.inv_cov[i] * d)[(0, 0)] - 0.5 * self.log_det[i];
-            scores[i.min(7)] = s;
-            if s > best.1 {
-                best = (i, s);
-            }
-        }
-        let total: f64 = scores
+    /// The most likely colour of a sample's [`features`] and its posterior probability (equal
+    /// priors).
+    pub fn classify(&self, features: [f64; 3]) -> (BlockColor, f64) {
+        let x = Vector3::from(features);
+        let scores: Vec<f64> = self
+            .mixtures
             .iter()
-            .take(self.colors.len())
-            .map(|s| (s - best.1).exp())
-            .sum();
-        (self.colors[best.0], 1.0 / total.max(1.0))
+            .map(|mixture| {
+                let logs = mixture.iter().map(|k| {
+                    let d = x - k.mean;
+                    k.log_norm - 0.5 * (d.transpose() * k.inv_cov * d)[(0, 0)]
+                });
+                log_sum_exp(logs)
+            })
+            .collect();
+        let (best, top) =
+            scores
+                .iter()
+                .copied()
+                .enumerate()
+                .fold(
+                    (0, f64::NEG_INFINITY),
+                    |b, (i, s)| if s > b.1 { (i, s) } else { b },
+                );
+        let total: f64 = scores.iter().map(|s| (s - top).exp()).sum();
+        (self.colors[best], 1.0 / total.max(1.0))
     }
+}
+
+/// `ln Σ exp(x)`, without overflow.
+fn log_sum_exp(xs: impl Iterator<Item = f64> + Clone) -> f64 {
+    let top = xs.clone().fold(f64::NEG_INFINITY, f64::max);
+    if !top.is_finite() {
+        return top;
+    }
+    top + xs.map(|x| (x - top).exp()).sum::<f64>().ln()
 }
 
 #[cfg(test)]
@@ -297,14 +351,92 @@ mod tests {
     use super::*;
 
     #[test]
-    fn lab_of_known_colours() {
-        let white = rgb_to_lab([255, 255, 255]);
-        assert!((white[0] - 100.0).abs() < 0.01 && white[1].abs() < 0.01 && white[2].abs() < 0.01);
-        let red = rgb_to_lab([255, 0, 0]);
-        assert!(
-            (red[0] - 53.24).abs() < 0.05 && (red[1] - 80.09).abs() < 0.1,
-            "{red:?}"
+    fn features_separate_the_light_from_the_paint() {
+        let grey = features([128, 128, 128]);
+        assert!((grey[1] - 1.0 / 3.0).abs() < 1e-12 && (grey[2] - 1.0 / 3.0).abs() < 1e-12);
+        assert_eq!(
+            features([0, 0, 0]),
+            [MIN_LUMINANCE.ln(), 1.0 / 3.0, 1.0 / 3.0]
         );
+        let white = features([255, 255, 255]);
+        assert!(white[0].abs() < 1e-6, "{white:?}");
+        // Half the light (in linear terms) moves ln Y by ln 2 and leaves the chromaticity.
+        let bright = features([200, 120, 60]);
+        let dim = |c: u8| {
+            let l = linear(c) / 2.0;
+            let s = if l <= 0.003_130_8 {
+                12.92 * l
+            } else {
+                1.055 * l.powf(1.0 / 2.4) - 0.055
+            };
+            (s * 255.0).round() as u8
+        };
+        let half = features([dim(200), dim(120), dim(60)]);
+        assert!(
+            (bright[0] - half[0] - 2f64.ln()).abs() < 0.02,
+            "{bright:?} {half:?}"
+        );
+        assert!((bright[1] - half[1]).abs() < 0.005 && (bright[2] - half[2]).abs() < 0.005);
+    }
+
+    /// The eight colours as one real frame reads them (ex4, labelled clean faces).
+    fn ex4_model() -> ColorModel {
+        let base: [(BlockColor, [u8; 3]); 8] = [
+            (BlockColor::Black, [54, 47, 49]),
+            (BlockColor::Red, [186, 40, 60]),
+            (BlockColor::Orange, [201, 91, 2]),
+            (BlockColor::Yellow, [254, 254, 73]),
+            (BlockColor::Green, [74, 123, 75]),
+            (BlockColor::Blue, [42, 67, 143]),
+            (BlockColor::Violet, [118, 67, 105]),
+            (BlockColor::Pink, [191, 39, 84]),
+        ];
+        let samples: Vec<LabelledFeatures> = base
+            .iter()
+            .map(|(c, rgb)| LabelledFeatures {
+                color: *c,
+                rgb: (0..9)
+                    .map(|k| rgb.map(|v| v.saturating_add(k % 3).saturating_sub(k / 3)))
+                    .collect(),
+            })
+            .collect();
+        ColorModel::train(&samples, "t".into(), vec![]).expect("train")
+    }
+
+    #[test]
+    fn a_dim_warm_violet_and_a_glare_washed_yellow_keep_their_colours() {
+        let model = ex4_model();
+        // A violet face under a warm, dim light in the virtual cell (blue down 6 %), which one
+        // Gaussian in L*a*b* gave to pink; and the glare-washed yellow face of ex4 (both
+        // channels clipped, blue up from 73 to 189). tests/real_frames.rs holds the model
+        // learned from the real training frames to the held-out frames, where three glare
+        // levels gave that yellow to black.
+        for (rgb, want) in [
+            ([133, 81, 103], BlockColor::Violet),
+            ([110, 62, 88], BlockColor::Violet),
+            ([254, 254, 189], BlockColor::Yellow),
+            ([230, 120, 150], BlockColor::Pink),
+        ] {
+            let (got, p) = model.classify(features(rgb));
+            assert_eq!(got, want, "{rgb:?}: {p}");
+        }
+    }
+
+    #[test]
+    fn a_bad_model_file_names_the_class_and_component() {
+        let mut file = ex4_model().file().clone();
+        file.classes[3].components[1].cov[0][0] = -1.0;
+        let err = ColorModel::from_file(file.clone()).unwrap_err();
+        assert!(
+            err.contains("classes[3].components[1] (yellow)") && err.contains("positive definite"),
+            "{err}"
+        );
+        file.classes[3].components.clear();
+        let err = ColorModel::from_file(file.clone()).unwrap_err();
+        assert!(err.contains("classes[3].components (yellow)"), "{err}");
+        file.version = 1;
+        let err = ColorModel::from_file(file).unwrap_err();
+        assert!(err.contains("version = 1"), "{err}");
     }
 
     #[test]
@@ -333,7 +465,7 @@ mod tests {
             .collect();
         let model = ColorModel::train(&samples, "t".into(), vec![]).expect("train");
         for (c, rgb) in base {
-            let (got, p) = model.classify(rgb_to_lab(rgb));
+            let (got, p) = model.classify(features(rgb));
             assert_eq!(got, c);
             assert!(p > 0.5);
         }

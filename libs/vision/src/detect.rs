@@ -24,7 +24,7 @@ use shared_types::{BlockColor, BlockV1};
 
 use crate::arm_mask::{arm_segments, masked};
 use crate::calibration::Calibration;
-use crate::color::{ColorModel, rgb_to_lab};
+use crate::color::{ColorModel, features};
 use crate::error::{CvContext, VisionError};
 use crate::frame::{FrameRef, HEIGHT, NO_DEPTH, PIXELS, WIDTH};
 
@@ -659,7 +659,7 @@ impl Detector {
         r.sort_unstable();
         g.sort_unstable();
         b.sort_unstable();
-        self.colors.classify(rgb_to_lab([r[12], g[12], b[12]]))
+        self.colors.classify(features([r[12], g[12], b[12]]))
     }
 }
 

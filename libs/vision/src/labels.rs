@@ -98,7 +98,7 @@ impl LabelFile {
     }
 }
 
-/// Lab samples of a labelled block: a 7x7 window around its centre, every other pixel.
+/// RGB samples of a labelled block: a 7x7 window around its centre, every other pixel.
 pub fn sample_block(
     frame: FrameRef<'_>,
     block: &LabelledBlock,

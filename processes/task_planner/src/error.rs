@@ -58,6 +58,14 @@ pub enum MotionError {
         /// What is in the way.
         detail: String,
     },
+    /// A pose given in joints is outside the joint limits.
+    #[error("{what}: {detail}: outside the joint limits")]
+    OutsideLimits {
+        /// Which pose of the motion.
+        what: &'static str,
+        /// The joints out of range.
+        detail: String,
+    },
     /// The trajectory library refused the waypoints.
     #[error("plan: {0}")]
     Plan(#[from] PlanError),

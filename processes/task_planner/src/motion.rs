@@ -61,6 +61,9 @@ const MID_RADIUS_MM: f64 = 110.0;
 const MAX_RAISE_MM: f64 = 300.0;
 /// While carrying, the cup axis' upward component stays at most this (it never points up).
 const MAX_CUP_AXIS_Z: f64 = 0.1;
+/// How far the arm leans off the vertical when it looks around for a block it may hide, rad
+/// (the shoulder; the cup ~175 mm off the base's axis, still ~390 mm up).
+const LOOK_LEAN_RAD: f64 = 0.45;
 /// The arm is at a pose if the slowest joint needs at most this to get there, s (the servos stop
 /// a few milliradians off a plan's end).
 const ARRIVED_S: f64 = 0.05;
@@ -184,6 +187,47 @@ impl<'a> MotionPlanner<'a> {
         } else {
             self.hold_q_at(q0, at_mm)?
         };
+        self.to_pose(q0, hold, pump_on)
+    }
+
+    /// From `q0` to the joint-space observing pose leaning [`LOOK_LEAN_RAD`] off the vertical,
+    /// the base turned by `quarter_turns` quarter turns (taken within its limits): the arm
+    /// straight up over its base hides a strip of the board from the camera, and the lean moves
+    /// it elsewhere. The pump is off.
+    ///
+    /// # Errors
+    ///
+    /// [`MotionError`] if no such pose is inside the limits, or the plan cannot be built.
+    pub fn to_look_around(&self, q0: &Joints, quarter_turns: u32) -> Result<Planned, MotionError> {
+        let [shoulder, elbow, wrist1, wrist2] = self.cfg.tuning.observe_rad;
+        let base = q0[0] + f64::from(quarter_turns % 4) * FRAC_PI_2;
+        let look = [-1.0, 0.0, 1.0]
+            .map(|k| {
+                [
+                    base + k * std::f64::consts::TAU,
+                    shoulder + LOOK_LEAN_RAD,
+                    elbow,
+                    wrist1,
+                    wrist2,
+                    q0[5],
+                ]
+            })
+            .into_iter()
+            .filter(|q| self.cfg.arm.within_limits(q))
+            .min_by(|a, b| (a[0] - q0[0]).abs().total_cmp(&(b[0] - q0[0]).abs()))
+            .ok_or_else(|| MotionError::OutsideLimits {
+                what: "the look-around pose",
+                detail: format!(
+                    "base {base:.2} rad, shoulder {:.2} rad",
+                    shoulder + LOOK_LEAN_RAD
+                ),
+            })?;
+        self.to_pose(q0, look, false)
+    }
+
+    /// From `q0` to the observing joints `hold`, straight up to the holding height first when
+    /// the cup is low.
+    fn to_pose(&self, q0: &Joints, hold: Joints, pump_on: bool) -> Result<Planned, MotionError> {
         let mut route = Vec::new();
         // From anywhere low: straight up to the holding height first.
         let mut from = *q0;

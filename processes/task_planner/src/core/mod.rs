@@ -546,22 +546,25 @@ impl Planner {
                     }
                     self.target = Some(color);
                     self.observe(Check::Decide, &format!("looking for {color}"));
-                    if self.missing.is_multiple_of(3)
-                        && unplannable.is_none()
-                        && self.cfg.tuning.observe_cup_down
-                    {
-                        // The arm may hide it: look from the mirrored holding pose (or back).
-                        self.observe_alt = !self.observe_alt;
-                        let [x, y, z] = self.cfg.hold_mm;
-                        let at = if self.observe_alt {
-                            [x, -y, z]
-                        } else {
-                            [x, y, z]
+                    if self.missing.is_multiple_of(3) && unplannable.is_none() {
+                        // The arm may hide it: look from elsewhere, the mirrored holding pose
+                        // (or back), or the observing pose leaning, the base a quarter turn
+                        // further round each time.
+                        let at = self.cfg.tuning.observe_cup_down.then(|| {
+                            self.observe_alt = !self.observe_alt;
+                            let [x, y, z] = self.cfg.hold_mm;
+                            if self.observe_alt {
+                                [x, -y, z]
+                            } else {
+                                [x, y, z]
+                            }
+                        });
+                        let motion = MotionPlanner::with_hidden(&self.cfg, scene, &self.hidden);
+                        let planned = match at {
+                            Some(at) => motion.to_observe(q, at, false),
+                            None => motion.to_look_around(q, self.missing / 3),
                         };
-                        if let Ok(planned) =
-                            MotionPlanner::with_hidden(&self.cfg, scene, &self.hidden)
-                                .to_observe(q, at, false)
-                        {
+                        if let Ok(planned) = planned {
                             return Some(self.send(now_ns, planned, MotionKind::ToHold, events));
                         }
                     }

@@ -73,6 +73,9 @@ pub struct FakeCell {
     pub first_knock: Option<String>,
     /// Times a plan was refused.
     pub rejects: usize,
+    /// Blocks the camera does not see while the arm stands straight up over its base (shoulder
+    /// and elbow within 0.05 rad of 0), as the links hide a strip of the board from it.
+    pub hidden_by_upright_arm: Vec<usize>,
 }
 
 impl FakeCell {
@@ -102,6 +105,7 @@ impl FakeCell {
             knocks: 0,
             first_knock: None,
             rejects: 0,
+            hidden_by_upright_arm: Vec::new(),
         };
         cell.fill_state(0);
         cell
@@ -320,10 +324,12 @@ impl FakeCell {
         let held = self.held.map(|(i, _)| i);
         let cup = self.cup().translation_mm;
         let noise = self.noise_mm;
+        let upright = self.q[1].abs() < 0.05 && self.q[2].abs() < 0.05;
         for (i, b) in self.blocks.iter().enumerate() {
             // The held block is masked with the arm; so is what the hand hides.
-            let hidden = (b.centre_mm[0] - cup.x).hypot(b.centre_mm[1] - cup.y) < 25.0
-                && cup.z > b.centre_mm[2];
+            let hidden = ((b.centre_mm[0] - cup.x).hypot(b.centre_mm[1] - cup.y) < 25.0
+                && cup.z > b.centre_mm[2])
+                || (upright && self.hidden_by_upright_arm.contains(&i));
             if Some(i) == held || hidden {
                 continue;
             }

@@ -197,6 +197,46 @@ fn a_missing_colour_fails_with_its_name() {
 }
 
 #[test]
+fn a_block_the_upright_arm_hides_is_found_by_leaning_and_the_tower_finished() {
+    let cfg = cfg();
+    let scene = random_scene(57, false, &cfg);
+    let black = scene
+        .iter()
+        .position(|b| b.color == BlockColor::Black)
+        .expect("a black block");
+    let mut cell = FakeCell::new(&cfg, scene, hold_q(&cfg), 57);
+    // Seen from nowhere but a lean: the planner starts at the observing pose, straight up.
+    cell.hidden_by_upright_arm.push(black);
+    let mut planner = Planner::new(cfg.clone(), Task::Stack, 1);
+    let (run, _) = drive(&mut planner, &mut cell, 0, 200.0, |_, _, _| false);
+    assert_eq!(run.step, TaskStep::Done, "{:?}", run.failed_reason());
+    assert_stacked(&cell, &cfg.colors, &cfg);
+    // Before black was picked, the planner leaned the arm off the vertical, the pump off, its
+    // base a quarter turn round from where it stood.
+    let [shoulder, elbow, wrist1, wrist2] = cfg.tuning.observe_rad;
+    let look = run
+        .plans
+        .iter()
+        .position(|p| {
+            let q = p.plan.knots().last().map(|k| k.q_rad).unwrap_or_default();
+            (q[1] - shoulder - 0.45).abs() < 1e-9 && [q[2], q[3], q[4]] == [elbow, wrist1, wrist2]
+        })
+        .expect("a plan to a leaning pose");
+    let knots = run.plans[look].plan.knots();
+    assert!(knots.iter().all(|k| !k.pump_on));
+    let turn = knots.last().map_or(0.0, |k| k.q_rad[0]) - knots[0].q_rad[0];
+    assert!(
+        (turn.abs() - std::f64::consts::FRAC_PI_2).abs() < 1e-9
+            || (turn.abs() - 3.0 * std::f64::consts::FRAC_PI_2).abs() < 1e-9,
+        "{turn}"
+    );
+    assert_eq!(
+        look, 1,
+        "the look-around follows the move to the observing pose"
+    );
+}
+
+#[test]
 fn refused_plans_are_retried_then_fail() {
     let cfg = cfg();
     let mut planner = Planner::new(cfg.clone(), Task::Stack, 1);

@@ -238,6 +238,27 @@ pub fn assess(
         yaw_rad: slot.yaw_rad,
     };
 
+    // 0. A line: a column (two or more high) in any open slot's way goes first, topmost first.
+    // It must go anyway, and the arm placing a block in the slot beside it brushes it.
+    if !stacked {
+        let reach = 1.15 * s + tol;
+        let column = scene
+            .blocks
+            .iter()
+            .enumerate()
+            .filter(|&(i, b)| !is_used(i) && !skipped(b) && b.top_mm[2] > 1.5 * s)
+            .filter(|&(_, b)| {
+                slots
+                    .iter()
+                    .zip(&used)
+                    .any(|(sl, u)| u.is_none() && b.distance_xy(sl.xy_mm) < reach)
+            })
+            .max_by(|a, b| a.1.top_mm[2].total_cmp(&b.1.top_mm[2]));
+        if let Some((i, _)) = column {
+            return clear(i);
+        }
+    }
+
     // 1. Anything in the slot's way (above the correct layers, or beside them), topmost first.
     let floor_z = f64::from(slot.layer - 1) * s + s / 3.0;
     let obstruction = scene

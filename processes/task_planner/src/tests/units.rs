@@ -244,6 +244,56 @@ fn assess_takes_a_misplaced_block_off_and_unstacks_buried_ones() {
 }
 
 #[test]
+fn a_line_clears_a_column_in_a_later_slot_before_it_places_the_first() {
+    let cfg = cfg();
+    let s = cfg.block_size_mm;
+    let slots = crate::Task::Line.slots(&cfg);
+    let [x1, y1] = slots[1].xy_mm;
+    // Black free on the board; a column of three (blue on top) 24 mm from the second slot,
+    // 69 mm from the first: the arm setting black down beside it brushed it.
+    let column = |z: f64, color| seen(color, x1, y1 + 24.0, z);
+    let sc = scene(vec![
+        seen(BlockColor::Black, 100.0, 100.0, s),
+        column(s, BlockColor::Red),
+        column(2.0 * s, BlockColor::Violet),
+        column(3.0 * s, BlockColor::Blue),
+    ]);
+    let a = assess(&slots, false, &sc, &cfg, 0, &[]);
+    assert_eq!(a.satisfied, 0);
+    let m = sets_aside(a.decision, BlockColor::Blue);
+    assert!(
+        slots
+            .iter()
+            .all(|sl| crate::scene::dist(m.dest.xy_mm, sl.xy_mm) > 1.15 * s),
+        "{m:?}"
+    );
+    // One block there, not a column: black is placed first, as before.
+    let sc = scene(vec![
+        seen(BlockColor::Black, 100.0, 100.0, s),
+        column(s, BlockColor::Red),
+    ]);
+    match assess(&slots, false, &sc, &cfg, 0, &[]).decision {
+        Decision::Move(m) => {
+            assert_eq!(m.block.color, BlockColor::Black);
+            assert_eq!(m.purpose, Purpose::Place { slot: 0 });
+        }
+        other => panic!("{other:?}"),
+    }
+    // A tower is not a line: the same column beside the stack's first layer is left standing.
+    let stack = crate::Task::Stack.slots(&cfg);
+    let [sx, sy] = cfg.stack_xy_mm;
+    let sc = scene(vec![
+        seen(BlockColor::Black, 100.0, 100.0, s),
+        seen(BlockColor::Red, sx, sy + 60.0, s),
+        seen(BlockColor::Violet, sx, sy + 60.0, 2.0 * s),
+    ]);
+    match assess(&stack, true, &sc, &cfg, 0, &[]).decision {
+        Decision::Move(m) => assert_eq!(m.block.color, BlockColor::Black),
+        other => panic!("{other:?}"),
+    }
+}
+
+#[test]
 fn the_cli_parses_and_checks_colours() {
     use clap::{CommandFactory, Parser};
     crate::Args::command().debug_assert();

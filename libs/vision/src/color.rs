@@ -29,6 +29,17 @@ fn linear(c: u8) -> f64 {
     }
 }
 
+/// Linear light (clamped to 0 ..= 1) to an sRGB byte.
+fn encode(l: f64) -> u8 {
+    let l = l.clamp(0.0, 1.0);
+    let s = if l <= 0.003_130_8 {
+        12.92 * l
+    } else {
+        1.055 * l.powf(1.0 / 2.4) - 0.055
+    };
+    (s * 255.0).round() as u8
+}
+
 /// The darkest luminance the features tell apart (a 1-level sRGB grey is 3e-4).
 const MIN_LUMINANCE: f64 = 1e-3;
 
@@ -126,19 +137,14 @@ const TINTS: [(f64, f64); 3] = [(1.0, 1.0), (1.07, 0.93), (0.93, 1.07)];
 /// The [`features`] of an RGB sample under every exposure gain and tint of the augmentation,
 /// mixed with white by `mix`.
 fn augmented_features(rgb: [u8; 3], mix: f64) -> impl Iterator<Item = [f64; 3]> {
-    let enc = |l: f64| {
-        let l = l.clamp(0.0, 1.0);
-        let s = if l <= 0.003_130_8 {
-            12.92 * l
-        } else {
-            1.055 * l.powf(1.0 / 2.4) - 0.055
-        };
-        (s * 255.0).round() as u8
-    };
     let (r, g, b) = (linear(rgb[0]), linear(rgb[1]), linear(rgb[2]));
     GAINS.into_iter().flat_map(move |gain| {
         TINTS.into_iter().map(move |(tr, tb)| {
-            let px = [enc(r * gain * tr), enc(g * gain), enc(b * gain * tb)];
+            let px = [
+                encode(r * gain * tr),
+                encode(g * gain),
+                encode(b * gain * tb),
+            ];
             features(px.map(|c| (f64::from(c) + mix * (255.0 - f64::from(c))).round() as u8))
         })
     })
@@ -362,15 +368,7 @@ mod tests {
         assert!(white[0].abs() < 1e-6, "{white:?}");
         // Half the light (in linear terms) moves ln Y by ln 2 and leaves the chromaticity.
         let bright = features([200, 120, 60]);
-        let dim = |c: u8| {
-            let l = linear(c) / 2.0;
-            let s = if l <= 0.003_130_8 {
-                12.92 * l
-            } else {
-                1.055 * l.powf(1.0 / 2.4) - 0.055
-            };
-            (s * 255.0).round() as u8
-        };
+        let dim = |c: u8| encode(linear(c) / 2.0);
         let half = features([dim(200), dim(120), dim(60)]);
         assert!(
             (bright[0] - half[0] - 2f64.ln()).abs() < 0.02,

@@ -1,4 +1,4 @@
-//! Block colour classification: one Gaussian per colour, learned from labelled samples (not the
+//! Block colour classification: a Gaussian mixture per colour, learned from labelled samples (not the
 //! seed's dominant-channel rule, which confused pink and red), over features that separate the
 //! light from the paint: the natural log of the luminance and the chromaticity in linear light
 //! ([`features`]). A change of exposure moves a sample along the first axis only, so a class's
@@ -179,8 +179,8 @@ fn fit_gaussian(pts: &[[f64; 3]]) -> ColorComponent {
 }
 
 impl ColorModel {
-    /// Learns one Gaussian per colour from labelled samples; every colour needs at least one
-    /// labelled block.
+    /// Learns each colour's mixture (a Gaussian per level of glare) from labelled samples; every
+    /// colour needs at least one labelled block.
     pub fn train(
         samples: &[LabelledFeatures],
         created_utc: String,
@@ -318,17 +318,14 @@ impl ColorModel {
     /// priors).
     pub fn classify(&self, features: [f64; 3]) -> (BlockColor, f64) {
         let x = Vector3::from(features);
-        let scores: Vec<f64> = self
-            .mixtures
-            .iter()
-            .map(|mixture| {
-                let logs = mixture.iter().map(|k| {
-                    let d = x - k.mean;
-                    k.log_norm - 0.5 * (d.transpose() * k.inv_cov * d)[(0, 0)]
-                });
-                log_sum_exp(logs)
-            })
-            .collect();
+        // At most eight classes: `from_file` takes each colour once.
+        let mut scores = [f64::NEG_INFINITY; 8];
+        for (score, mixture) in scores.iter_mut().zip(&self.mixtures) {
+            *score = log_sum_exp(mixture.iter().map(|k| {
+                let d = x - k.mean;
+                k.log_norm - 0.5 * (d.transpose() * k.inv_cov * d)[(0, 0)]
+            }));
+        }
         let (best, top) =
             scores
                 .iter()
@@ -343,13 +340,19 @@ impl ColorModel {
     }
 }
 
-/// `ln Σ exp(x)`, without overflow.
-fn log_sum_exp(xs: impl Iterator<Item = f64> + Clone) -> f64 {
-    let top = xs.clone().fold(f64::NEG_INFINITY, f64::max);
-    if !top.is_finite() {
-        return top;
+/// `ln Σ exp(x)` in one pass, without overflow.
+fn log_sum_exp(xs: impl Iterator<Item = f64>) -> f64 {
+    let (mut top, mut sum) = (f64::NEG_INFINITY, 0.0);
+    for x in xs {
+        if x > top {
+            // Rescale what is summed so far to the new top (0 before the first term).
+            sum = sum * (top - x).exp() + 1.0;
+            top = x;
+        } else {
+            sum += (x - top).exp();
+        }
     }
-    top + xs.map(|x| (x - top).exp()).sum::<f64>().ln()
+    if top.is_finite() { top + sum.ln() } else { top }
 }
 
 #[cfg(test)]

@@ -82,7 +82,11 @@ pub fn run(args: &Args) -> Result<u8, Error> {
         move |source| RunError::Io { path, source }
     };
     std::fs::create_dir_all(&logs).map_err(io(&logs))?;
-    std::fs::create_dir_all(args.run_dir.join("sim")).map_err(io(&args.run_dir))?;
+    if !preludes.is_empty() {
+        // The lab's calibration is written into RUN/sim before virtual_cell makes it.
+        let sim = args.run_dir.join("sim");
+        std::fs::create_dir_all(&sim).map_err(io(&sim))?;
+    }
     for prelude in &preludes {
         run_prelude(prelude, &logs)?;
     }

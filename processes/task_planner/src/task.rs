@@ -173,6 +173,8 @@ pub fn assess(
 ) -> Assessment {
     let s = cfg.block_size_mm;
     let tol = cfg.tuning.place_tolerance_mm;
+    // A block whose centre is this near a slot's is in its way (or fills it).
+    let reach = 1.15 * s + tol;
     let holds = |b: &Seen, slot: &Slot| {
         b.color == slot.color
             && b.distance_xy(slot.xy_mm) <= slot_tolerance_mm(cfg, slot.layer)
@@ -241,7 +243,6 @@ pub fn assess(
     // 0. A line: a column (two or more high) in any open slot's way goes first, topmost first.
     // It must go anyway, and the arm placing a block in the slot beside it brushes it.
     if !stacked {
-        let reach = 1.15 * s + tol;
         let column = scene
             .blocks
             .iter()
@@ -265,9 +266,7 @@ pub fn assess(
         .blocks
         .iter()
         .enumerate()
-        .filter(|&(i, b)| {
-            !is_used(i) && b.distance_xy(slot.xy_mm) < 1.15 * s + tol && b.top_mm[2] > floor_z
-        })
+        .filter(|&(i, b)| !is_used(i) && b.distance_xy(slot.xy_mm) < reach && b.top_mm[2] > floor_z)
         .max_by(|a, b| a.1.top_mm[2].total_cmp(&b.1.top_mm[2]));
     if let Some((i, b)) = obstruction {
         let only_one = scene
@@ -275,7 +274,7 @@ pub fn assess(
             .iter()
             .enumerate()
             .filter(|&(j, o)| {
-                !is_used(j) && o.distance_xy(slot.xy_mm) < 1.15 * s + tol && o.top_mm[2] > floor_z
+                !is_used(j) && o.distance_xy(slot.xy_mm) < reach && o.top_mm[2] > floor_z
             })
             .count()
             == 1;
@@ -324,11 +323,7 @@ pub fn assess(
     // 3. Not in view: it may be under another block. Take the top off the nearest column
     // (two layers or more) that is no part of the goal, outside the goal's slots first (a
     // column standing where a later slot is must go anyway).
-    let in_slot = |b: &Seen| {
-        slots
-            .iter()
-            .any(|sl| b.distance_xy(sl.xy_mm) < 1.15 * s + tol)
-    };
+    let in_slot = |b: &Seen| slots.iter().any(|sl| b.distance_xy(sl.xy_mm) < reach);
     let key = |i: usize| {
         let b = &scene.blocks[i];
         (in_slot(b), b.xy()[0].hypot(b.xy()[1]))

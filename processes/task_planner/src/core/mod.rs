@@ -550,19 +550,16 @@ impl Planner {
                         // The arm may hide it: look from elsewhere, the mirrored holding pose
                         // (or back), or the observing pose leaning, the base a quarter turn
                         // further round each time.
-                        let at = self.cfg.tuning.observe_cup_down.then(|| {
+                        if self.cfg.tuning.observe_cup_down {
                             self.observe_alt = !self.observe_alt;
-                            let [x, y, z] = self.cfg.hold_mm;
-                            if self.observe_alt {
-                                [x, -y, z]
-                            } else {
-                                [x, y, z]
-                            }
-                        });
+                        }
                         let motion = MotionPlanner::with_hidden(&self.cfg, scene, &self.hidden);
-                        let planned = match at {
-                            Some(at) => motion.to_observe(q, at, false),
-                            None => motion.to_look_around(q, self.missing / 3),
+                        let planned = if self.cfg.tuning.observe_cup_down {
+                            let [x, y, z] = self.cfg.hold_mm;
+                            let y = if self.observe_alt { -y } else { y };
+                            motion.to_observe(q, [x, y, z], false)
+                        } else {
+                            motion.to_look_around(q, self.missing / 3)
                         };
                         if let Ok(planned) = planned {
                             return Some(self.send(now_ns, planned, MotionKind::ToHold, events));

@@ -85,7 +85,10 @@ impl MotionPlanner<'_> {
             if !rise.iter().all(|w| self.grip_upright(&w.q_rad)) {
                 continue;
             }
-            for poses in self.place_options(&up, dest)? {
+            let Ok(options) = self.place_options(&up, dest) else {
+                continue;
+            };
+            for poses in options {
                 let mut route = rise.clone();
                 let attempt = self
                     .arrive(&up, &poses, &mut route)
@@ -179,17 +182,16 @@ impl MotionPlanner<'_> {
         route.push(wp(hold, false));
         // A side grip is gentle until it lets go. A top grip is lowered onto its layer straight
         // down, along the seal's axis, at a lift's bound.
-        let slow = Slow {
-            gentle: if dest.layer > self.cfg.top_place_layers {
-                0..released
-            } else {
-                0..0
-            },
-            lift: if dest.layer > self.cfg.top_place_layers {
-                0..0
-            } else {
-                descent..released
-            },
+        let slow = if dest.layer > self.cfg.top_place_layers {
+            Slow {
+                gentle: 0..released,
+                lift: 0..0,
+            }
+        } else {
+            Slow {
+                gentle: 0..0,
+                lift: descent..released,
+            }
         };
         self.finish_gentle(q0, true, route, &slow)
     }

@@ -5,7 +5,7 @@ use iceoryx2::prelude::ZeroCopySend;
 use crate::error::{check_finite, checked_count};
 use trajectory::TimeScaling;
 
-use crate::{ArmCommandKind, ArmMode, JOINT_COUNT, WireError, wire_bool};
+use crate::{ArmCommandKind, ArmMode, JOINT_COUNT, WireError, WireText, wire_bool};
 
 /// `ArmStateV1.pump_confirmed` when the gripper has not confirmed any state yet.
 pub const PUMP_UNKNOWN: u8 = 255;
@@ -92,10 +92,10 @@ impl ArmStateV1 {
     }
 }
 
-/// Capacity of [`TrajectoryV1::knots`].
+/// Capacity of [`TrajectoryV2::knots`].
 pub const MAX_KNOTS: usize = 64;
 
-/// One waypoint of a [`TrajectoryV1`].
+/// One waypoint of a [`TrajectoryV2`].
 #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
 #[type_name("rexarm::KnotV1")]
 #[repr(C)]
@@ -144,17 +144,21 @@ impl KnotV1 {
 /// The plan starts when the servo loop accepts it; `knots[i].t_ns` counts from then. A new plan
 /// replaces the one being followed. The servo loop checks [`validate`](Self::validate) first,
 /// then limits, speeds and age, and reports a refusal in
-/// [`ArmStatusV1`](crate::ArmStatusV1).
+/// [`ArmStatusV2`](crate::ArmStatusV2).
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
-#[type_name("rexarm::TrajectoryV1")]
+#[type_name("rexarm::TrajectoryV2")]
 #[repr(C)]
-pub struct TrajectoryV1 {
+pub struct TrajectoryV2 {
     /// Sample counter of the publisher, +1 per sample.
     pub seq: u64,
     /// CLOCK_MONOTONIC time the plan was made, ns; the servo loop refuses stale plans.
     pub stamp_ns: u64,
-    /// Plan id chosen by the planner, unique per run and never 0.
+    /// Plan id chosen by the planner, never 0; strictly increasing per commander (the servo loop
+    /// refuses a plan id it has already seen from that commander: a replay).
     pub plan_id: u64,
+    /// Who sent the plan: the [`ArmCommandV2::commander_id`] that holds the lease on the arm
+    /// (never 0). The servo loop runs plans of the lease holder only.
+    pub commander_id: u64,
     /// Number of valid entries at the front of `knots`.
     pub knot_count: u32,
     /// [`trajectory::TimeScaling`] code (its discriminant).
@@ -164,14 +168,15 @@ pub struct TrajectoryV1 {
     /// The knots; entries from `knot_count` on are ignored (writers leave them zero).
     pub knots: [KnotV1; MAX_KNOTS],
 }
-const _: () = assert!(size_of::<TrajectoryV1>() == 32 + MAX_KNOTS * 64);
+const _: () = assert!(size_of::<TrajectoryV2>() == 40 + MAX_KNOTS * 64);
 
-impl Default for TrajectoryV1 {
+impl Default for TrajectoryV2 {
     fn default() -> Self {
         Self {
             seq: 0,
             stamp_ns: 0,
             plan_id: 0,
+            commander_id: 0,
             knot_count: 0,
             scaling: 0,
             pad: [0; 3],
@@ -180,10 +185,10 @@ impl Default for TrajectoryV1 {
     }
 }
 
-impl TrajectoryV1 {
+impl TrajectoryV2 {
     /// The valid knots; an error if `knot_count` exceeds [`MAX_KNOTS`].
     pub fn knots(&self) -> Result<&[KnotV1], WireError> {
-        let count = checked_count(self.knot_count, MAX_KNOTS, "TrajectoryV1.knot_count")?;
+        let count = checked_count(self.knot_count, MAX_KNOTS, "TrajectoryV2.knot_count")?;
         Ok(&self.knots[..count])
     }
 
@@ -192,7 +197,7 @@ impl TrajectoryV1 {
         let count = knots.len();
         if count > MAX_KNOTS {
             return Err(WireError::CountOverCapacity {
-                field: "TrajectoryV1.knot_count",
+                field: "TrajectoryV2.knot_count",
                 count,
                 capacity: MAX_KNOTS,
             });
@@ -211,7 +216,7 @@ impl TrajectoryV1 {
             .knots
             .get_mut(count)
             .ok_or(WireError::CountOverCapacity {
-                field: "TrajectoryV1.knot_count",
+                field: "TrajectoryV2.knot_count",
                 count: count + 1,
                 capacity: MAX_KNOTS,
             })?;
@@ -221,19 +226,19 @@ impl TrajectoryV1 {
     }
 
     /// Writes `plan` into this sample in place (knot times and ramps rounded to whole ns), with its
-    /// id, stamp and sequence number; an error when the plan has more than [`MAX_KNOTS`] knots or a
-    /// ramp longer than `u32::MAX` ns (4.29 s).
+    /// id, its commander, stamp and sequence number; an error when the plan has more than
+    /// [`MAX_KNOTS`] knots or a ramp longer than `u32::MAX` ns (4.29 s).
     pub fn write_plan(
         &mut self,
         seq: u64,
         stamp_ns: u64,
-        plan_id: u64,
+        (commander_id, plan_id): (u64, u64),
         plan: &trajectory::Plan,
     ) -> Result<(), WireError> {
         let knots = plan.knots();
         if knots.len() > MAX_KNOTS {
             return Err(WireError::CountOverCapacity {
-                field: "TrajectoryV1.knot_count",
+                field: "TrajectoryV2.knot_count",
                 count: knots.len(),
                 capacity: MAX_KNOTS,
             });
@@ -241,6 +246,7 @@ impl TrajectoryV1 {
         self.seq = seq;
         self.stamp_ns = stamp_ns;
         self.plan_id = plan_id;
+        self.commander_id = commander_id;
         self.scaling = plan.scaling() as u8;
         self.pad = [0; 3];
         self.knot_count = 0;
@@ -268,7 +274,7 @@ impl TrajectoryV1 {
     /// The decoded [`scaling`](Self::scaling) field.
     pub fn scaling(&self) -> Result<TimeScaling, WireError> {
         TimeScaling::try_from(self.scaling).map_err(|e| WireError::InvalidEnum {
-            field: "TrajectoryV1.scaling",
+            field: "TrajectoryV2.scaling",
             type_name: "TimeScaling",
             value: u32::from(e.value),
         })
@@ -280,6 +286,11 @@ impl TrajectoryV1 {
     pub fn validate(&self) -> Result<(), WireError> {
         if self.plan_id == 0 {
             return Err(WireError::ZeroPlanId);
+        }
+        if self.commander_id == 0 {
+            return Err(WireError::ZeroCommander {
+                field: "TrajectoryV2.commander_id",
+            });
         }
         self.scaling()?;
         let knots = self.knots()?;
@@ -309,68 +320,137 @@ impl TrajectoryV1 {
 /// Switch the vacuum pump outside a plan, on
 /// [`services::GRIPPER_ACTION`](crate::services::GRIPPER_ACTION).
 #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
-#[type_name("rexarm::GripperActionV1")]
+#[type_name("rexarm::GripperActionV2")]
 #[repr(C)]
-pub struct GripperActionV1 {
+pub struct GripperActionV2 {
     /// Sample counter of the publisher, +1 per sample.
     pub seq: u64,
     /// CLOCK_MONOTONIC time the action was requested, ns.
     pub stamp_ns: u64,
+    /// Who asks: only the lease holder may switch the pump (a pump off drops what the cup holds).
+    pub commander_id: u64,
     /// Pump on (1) or off (0): wire bool.
     pub pump_on: u8,
     /// Explicit padding, always zero.
     pub pad: [u8; 7],
 }
-const _: () = assert!(size_of::<GripperActionV1>() == 24);
+const _: () = assert!(size_of::<GripperActionV2>() == 32);
 
-impl GripperActionV1 {
+impl GripperActionV2 {
     /// The decoded [`pump_on`](Self::pump_on) field.
     pub const fn pump_on(&self) -> Result<bool, WireError> {
-        wire_bool(self.pump_on, "GripperActionV1.pump_on")
+        wire_bool(self.pump_on, "GripperActionV2.pump_on")
     }
 
     /// Checks every coded field.
     pub fn validate(&self) -> Result<(), WireError> {
-        self.pump_on().map(drop)
+        self.pump_on()?;
+        if self.commander_id == 0 {
+            return Err(WireError::ZeroCommander {
+                field: "GripperActionV2.commander_id",
+            });
+        }
+        Ok(())
     }
 }
 
+/// Characters of a commander's name on the wire.
+pub const COMMANDER_NAME_CAPACITY: usize = 24;
+
 /// An operator command to the servo loop, on
 /// [`services::ARM_COMMAND`](crate::services::ARM_COMMAND).
-#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
-#[type_name("rexarm::ArmCommandV1")]
+///
+/// Every command names its commander: a nonzero id chosen by the client, unique per client
+/// instance ([`ArmCommandV2::commander_id_for`]), and a name for people. `Stop` and `Estop` are
+/// taken from anyone; everything else that moves the arm (plans, pump actions, torque, clearing
+/// an e-stop) only from the holder of the lease ([`ArmCommandKind::TakeLease`]).
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("rexarm::ArmCommandV2")]
 #[repr(C)]
-pub struct ArmCommandV1 {
+pub struct ArmCommandV2 {
     /// Sample counter of the publisher, +1 per sample.
     pub seq: u64,
     /// CLOCK_MONOTONIC time the command was given, ns.
     pub stamp_ns: u64,
+    /// Who gives it (never 0).
+    pub commander_id: u64,
+    /// [`ArmCommandKind::TakeLease`] and [`ArmCommandKind::RenewLease`]: how long the lease lasts
+    /// from now without another word from its holder, ms; ignored otherwise.
+    pub lease_ms: u32,
     /// [`ArmCommandKind`] code (0 is invalid, so a zeroed sample commands nothing).
     pub command: u8,
     /// Explicit padding, always zero.
-    pub pad: [u8; 7],
+    pub pad: [u8; 3],
+    /// The commander's name for people (`task_planner`, `rexarm teach`), shown to the others.
+    pub commander_name: WireText<COMMANDER_NAME_CAPACITY>,
 }
-const _: () = assert!(size_of::<ArmCommandV1>() == 24);
+const _: () = assert!(size_of::<ArmCommandV2>() == 32 + COMMANDER_NAME_CAPACITY);
 
-impl ArmCommandV1 {
-    /// A command with zero padding.
-    pub const fn new(seq: u64, stamp_ns: u64, command: ArmCommandKind) -> Self {
+impl Default for ArmCommandV2 {
+    fn default() -> Self {
+        Self {
+            seq: 0,
+            stamp_ns: 0,
+            commander_id: 0,
+            lease_ms: 0,
+            command: 0,
+            pad: [0; 3],
+            commander_name: WireText::EMPTY,
+        }
+    }
+}
+
+impl ArmCommandV2 {
+    /// A command from `commander` (id, name) with zero padding and no lease time.
+    pub fn new(
+        seq: u64,
+        stamp_ns: u64,
+        (commander_id, name): (u64, &str),
+        command: ArmCommandKind,
+    ) -> Self {
         Self {
             seq,
             stamp_ns,
+            commander_id,
+            lease_ms: 0,
             command: command.code(),
-            pad: [0; 7],
+            pad: [0; 3],
+            commander_name: WireText::new(name),
         }
+    }
+
+    /// The same command asking for a lease of `lease_ms`.
+    pub const fn with_lease_ms(mut self, lease_ms: u32) -> Self {
+        self.lease_ms = lease_ms;
+        self
+    }
+
+    /// A commander id for this process: its pid in the high half and `instance` (a counter of the
+    /// commanders this process made) in the low half, so two clients never share one and a
+    /// restarted client is a new commander.
+    pub fn commander_id_for(pid: u32, instance: u32) -> u64 {
+        (u64::from(pid) << 32) | u64::from(instance.max(1))
     }
 
     /// The decoded [`command`](Self::command) field.
     pub const fn command(&self) -> Result<ArmCommandKind, WireError> {
-        ArmCommandKind::from_wire(self.command, "ArmCommandV1.command")
+        ArmCommandKind::from_wire(self.command, "ArmCommandV2.command")
     }
 
-    /// Checks every coded field.
+    /// The decoded commander name.
+    pub fn commander_name(&self) -> Result<&str, WireError> {
+        self.commander_name.decode("ArmCommandV2.commander_name")
+    }
+
+    /// Checks every coded field: the command, a nonzero commander, a readable name.
     pub fn validate(&self) -> Result<(), WireError> {
-        self.command().map(drop)
+        self.command()?;
+        if self.commander_id == 0 {
+            return Err(WireError::ZeroCommander {
+                field: "ArmCommandV2.commander_id",
+            });
+        }
+        self.commander_name().map(drop)
     }
 }
 
@@ -396,7 +476,7 @@ mod tests {
         ];
         let quintic = trajectory::Plan::from_knots(&knots, TimeScaling::Quintic).expect("valid");
         let mut wire = plan(&[1, 2, 3, 4]);
-        wire.write_plan(3, 99, 11, &quintic).expect("fits");
+        wire.write_plan(3, 99, (5, 11), &quintic).expect("fits");
         wire.validate().expect("valid on the wire");
         assert_eq!((wire.seq, wire.stamp_ns, wire.plan_id), (3, 99, 11));
         assert_eq!(wire.scaling(), Ok(TimeScaling::Quintic));
@@ -428,8 +508,8 @@ mod tests {
         let plan = trajectory::Plan::through(&start, &[goal], &limits, &options).expect("plan");
         // 1 rad at 2 rad/s with 10 rad/s^2 ramps: 0.2 s ramps, then the 0.3 s dwell.
         assert!((plan.knots()[0].ramp_s - 0.2).abs() < 1e-12);
-        let mut wire = TrajectoryV1::default();
-        wire.write_plan(1, 2, 3, &plan).expect("fits");
+        let mut wire = TrajectoryV2::default();
+        wire.write_plan(1, 2, (5, 3), &plan).expect("fits");
         wire.validate().expect("valid on the wire");
         assert_eq!(wire.scaling(), Ok(TimeScaling::Trapezoid));
         let ramps: Vec<u32> = wire
@@ -448,8 +528,8 @@ mod tests {
         };
         let long = trajectory::Plan::through(&start, &[goal], &slow, &options).expect("plan");
         assert!(long.knots()[0].ramp_s > 4.3);
-        let err = TrajectoryV1::default()
-            .write_plan(1, 2, 3, &long)
+        let err = TrajectoryV2::default()
+            .write_plan(1, 2, (5, 3), &long)
             .unwrap_err();
         assert!(
             matches!(
@@ -475,8 +555,8 @@ mod tests {
             })
             .collect();
         let plan = trajectory::Plan::from_knots(&knots, TimeScaling::Cubic).expect("valid");
-        let err = TrajectoryV1::default()
-            .write_plan(1, 1, 1, &plan)
+        let err = TrajectoryV2::default()
+            .write_plan(1, 1, (5, 1), &plan)
             .unwrap_err();
         assert!(
             matches!(err, WireError::CountOverCapacity { count: 65, .. }),
@@ -484,11 +564,12 @@ mod tests {
         );
     }
 
-    fn plan(times_ns: &[u64]) -> TrajectoryV1 {
-        let mut t = TrajectoryV1 {
+    fn plan(times_ns: &[u64]) -> TrajectoryV2 {
+        let mut t = TrajectoryV2 {
             plan_id: 7,
+            commander_id: 5,
             scaling: TimeScaling::Cubic as u8,
-            ..TrajectoryV1::default()
+            ..TrajectoryV2::default()
         };
         for &t_ns in times_ns {
             t.push_knot(KnotV1::new(t_ns, [0.1; JOINT_COUNT], false))
@@ -507,7 +588,7 @@ mod tests {
         assert_eq!(
             t.knots(),
             Err(WireError::CountOverCapacity {
-                field: "TrajectoryV1.knot_count",
+                field: "TrajectoryV2.knot_count",
                 count: MAX_KNOTS + 1,
                 capacity: MAX_KNOTS
             })
@@ -519,7 +600,7 @@ mod tests {
 
     #[test]
     fn push_and_set_stop_at_capacity_and_zero_the_tail() {
-        let mut t = TrajectoryV1::default();
+        let mut t = TrajectoryV2::default();
         for i in 0..MAX_KNOTS as u64 {
             t.push_knot(KnotV1::new(i, [0.0; JOINT_COUNT], true))
                 .expect("fits");
@@ -566,7 +647,7 @@ mod tests {
         assert!(matches!(
             t.validate(),
             Err(WireError::InvalidEnum {
-                field: "TrajectoryV1.scaling",
+                field: "TrajectoryV2.scaling",
                 value: 5,
                 ..
             })
@@ -623,8 +704,14 @@ mod tests {
 
     #[test]
     fn a_zeroed_command_is_invalid() {
-        assert!(ArmCommandV1::default().validate().is_err());
-        let c = ArmCommandV1::new(1, 2, ArmCommandKind::Estop);
+        assert!(ArmCommandV2::default().validate().is_err());
+        let c = ArmCommandV2::new(1, 2, (3, "me"), ArmCommandKind::Estop);
         assert_eq!(c.command(), Ok(ArmCommandKind::Estop));
+        assert_eq!(c.validate(), Ok(()));
+        let nobody = ArmCommandV2::new(1, 2, (0, "me"), ArmCommandKind::Estop);
+        assert!(matches!(
+            nobody.validate(),
+            Err(WireError::ZeroCommander { .. })
+        ));
     }
 }

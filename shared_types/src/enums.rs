@@ -131,7 +131,7 @@ wire_enum! {
 
 wire_enum! {
     /// What the servo loop is doing, in [`ArmStateV1`](crate::ArmStateV1) and
-    /// [`ArmStatusV1`](crate::ArmStatusV1).
+    /// [`ArmStatusV2`](crate::ArmStatusV2).
     pub enum ArmMode: u8, field "mode" {
         /// Bringing the bus and servos up; no motion is commanded.
         Starting = 0, "starting";
@@ -139,7 +139,7 @@ wire_enum! {
         Holding = 1, "holding";
         /// Following an accepted plan (`plan_id` says which).
         Following = 2, "following";
-        /// A fault (see `ArmStatusV1.faults`) stopped motion; holding where possible.
+        /// A fault (see `ArmStatusV2.faults`) stopped motion; holding where possible.
         Faulted = 3, "faulted";
         /// Emergency stop latched: torque off until an `EnableTorque` command.
         Estopped = 4, "estopped";
@@ -149,7 +149,7 @@ wire_enum! {
 }
 
 wire_enum! {
-    /// Operator command to the servo loop, in [`ArmCommandV1`](crate::ArmCommandV1).
+    /// Operator command to the servo loop, in [`ArmCommandV2`](crate::ArmCommandV2).
     ///
     /// Code 0 is deliberately unused: an all-zero sample (a forgotten field, a zeroed buffer) is
     /// rejected instead of being read as a command.
@@ -162,6 +162,14 @@ wire_enum! {
         EnableTorque = 3, "enable-torque";
         /// Leave a fault hold and accept plans again, once the fault has cleared.
         Resume = 4, "resume";
+        /// Stop smoothly along the path being followed and hold there, torque on (from anyone).
+        Stop = 5, "stop";
+        /// Ask for the lease on the arm for `lease_ms`: granted when nobody else holds it.
+        TakeLease = 6, "take-lease";
+        /// Extend the lease held (any accepted plan or command from the holder extends it too).
+        RenewLease = 7, "renew-lease";
+        /// Give the lease up; a plan still running is stopped smoothly.
+        ReleaseLease = 8, "release-lease";
     }
 }
 
@@ -213,7 +221,7 @@ wire_enum! {
 }
 
 wire_enum! {
-    /// Why the servo loop refused the last plan, in `ArmStatusV1.last_reject_code`.
+    /// Why the servo loop refused the last plan, in `ArmStatusV2.last_reject_code`.
     pub enum RejectCode: u16, field "last_reject_code" {
         /// No plan was rejected yet.
         None = 0, "none";
@@ -229,8 +237,21 @@ wire_enum! {
         Stale = 5, "stale";
         /// The first knot is too far from where the arm is.
         StartMismatch = 6, "start-mismatch";
-        /// A knot puts the gripper outside the allowed workspace (below the board, out of reach).
+        /// The path puts a link or the cup into the board, the base or another link.
         Workspace = 7, "workspace";
+        /// The sender does not hold the lease on the arm (someone else does, or nobody).
+        NotLeaseHolder = 8, "not-lease-holder";
+        /// A segment accelerates a joint harder than its bound.
+        AccelLimit = 9, "accel-limit";
+        /// The plan's `stamp_ns` lies in the future beyond the clock tolerance.
+        FutureStamp = 10, "future-stamp";
+        /// The plan id is not above the last one of its commander: a replay or an old plan.
+        Replay = 11, "replay";
+        /// The plan starts at another velocity than the motion in progress.
+        Junction = 12, "junction";
+        /// A command was refused: the lease is held by another, or the arm is not safe to
+        /// re-enable (see the text).
+        CommandRefused = 13, "command-refused";
     }
 }
 

@@ -79,8 +79,14 @@ pub enum WireError {
         reserved: u32,
     },
     /// A trajectory carries the reserved plan id 0 ("no plan").
-    #[error("`TrajectoryV1.plan_id` is 0, which is reserved for \"no plan\"")]
+    #[error("`TrajectoryV2.plan_id` is 0, which is reserved for \"no plan\"")]
     ZeroPlanId,
+    /// A command, plan or pump action names no commander (id 0).
+    #[error("`{field}` is 0: every command names its commander")]
+    ZeroCommander {
+        /// The field.
+        field: &'static str,
+    },
     /// A trajectory has no knots.
     #[error("trajectory {plan_id} has no knots")]
     EmptyTrajectory {
@@ -120,10 +126,10 @@ pub enum WireError {
 ///
 /// ```
 /// use shared_types::{WireError, wire_bool};
-/// assert_eq!(wire_bool(1, "GripperActionV1.pump_on"), Ok(true));
+/// assert_eq!(wire_bool(1, "GripperActionV2.pump_on"), Ok(true));
 /// assert_eq!(
-///     wire_bool(7, "GripperActionV1.pump_on"),
-///     Err(WireError::InvalidBool { field: "GripperActionV1.pump_on", value: 7 })
+///     wire_bool(7, "GripperActionV2.pump_on"),
+///     Err(WireError::InvalidBool { field: "GripperActionV2.pump_on", value: 7 })
 /// );
 /// ```
 pub const fn wire_bool(value: u8, field: &'static str) -> Result<bool, WireError> {

@@ -25,6 +25,7 @@
 #![cfg_attr(test, allow(clippy::unwrap_used, clippy::expect_used))]
 
 pub mod camera;
+pub mod commander;
 mod enums;
 mod error;
 pub mod services;
@@ -38,18 +39,19 @@ mod vision;
 pub const JOINT_COUNT: usize = 6;
 
 pub use arm::{
-    ArmCommandV1, ArmStateV1, GripperActionV1, KnotV1, MAX_KNOTS, PUMP_UNKNOWN, TrajectoryV1,
-    pump_confirmed_code,
+    ArmCommandV2, ArmStateV1, COMMANDER_NAME_CAPACITY, GripperActionV2, KnotV1, MAX_KNOTS,
+    PUMP_UNKNOWN, TrajectoryV2, pump_confirmed_code,
 };
 pub use camera::{
     CameraFrameV1, DEPTH_NO_DATA, FRAME_HEIGHT, FRAME_PIXELS, FRAME_WIDTH, RGB_BYTES,
 };
+pub use commander::{Commander, DEFAULT_LEASE_MS};
 pub use enums::{
     ArmCommandKind, ArmMode, BlockColor, FrameSource, ParseNameError, RejectCode, TaskKind,
     TaskStep,
 };
 pub use error::{WireError, wire_bool};
-pub use status::{ArmStatusV1, NO_COLOR, NO_TASK, TaskStatusV1, faults};
+pub use status::{ArmStatusV2, NO_COLOR, NO_TASK, TaskStatusV1, faults};
 pub use text::{TEXT_CAPACITY, WireText};
 pub use vision::{BlockDetectionsV1, BlockV1, MAX_BLOCKS, MAX_LAYER};
 
@@ -67,25 +69,25 @@ mod layout_tests {
     #[test]
     fn type_names_are_explicit_and_versioned_and_match_the_topic_table() {
         assert_eq!(type_name::<ArmStateV1>(), "rexarm::ArmStateV1");
-        assert_eq!(type_name::<TrajectoryV1>(), "rexarm::TrajectoryV1");
+        assert_eq!(type_name::<TrajectoryV2>(), "rexarm::TrajectoryV2");
         assert_eq!(type_name::<KnotV1>(), "rexarm::KnotV1");
-        assert_eq!(type_name::<GripperActionV1>(), "rexarm::GripperActionV1");
-        assert_eq!(type_name::<ArmCommandV1>(), "rexarm::ArmCommandV1");
+        assert_eq!(type_name::<GripperActionV2>(), "rexarm::GripperActionV2");
+        assert_eq!(type_name::<ArmCommandV2>(), "rexarm::ArmCommandV2");
         assert_eq!(type_name::<CameraFrameV1>(), "rexarm::CameraFrameV1");
         assert_eq!(
             type_name::<BlockDetectionsV1>(),
             "rexarm::BlockDetectionsV1"
         );
         assert_eq!(type_name::<BlockV1>(), "rexarm::BlockV1");
-        assert_eq!(type_name::<ArmStatusV1>(), "rexarm::ArmStatusV1");
+        assert_eq!(type_name::<ArmStatusV2>(), "rexarm::ArmStatusV2");
         assert_eq!(type_name::<TaskStatusV1>(), "rexarm::TaskStatusV1");
 
         let by_service = [
             (services::ARM_STATE, type_name::<ArmStateV1>()),
-            (services::ARM_STATUS, type_name::<ArmStatusV1>()),
-            (services::ARM_TRAJECTORY, type_name::<TrajectoryV1>()),
-            (services::ARM_COMMAND, type_name::<ArmCommandV1>()),
-            (services::GRIPPER_ACTION, type_name::<GripperActionV1>()),
+            (services::ARM_STATUS, type_name::<ArmStatusV2>()),
+            (services::ARM_TRAJECTORY, type_name::<TrajectoryV2>()),
+            (services::ARM_COMMAND, type_name::<ArmCommandV2>()),
+            (services::GRIPPER_ACTION, type_name::<GripperActionV2>()),
             (services::CAMERA_FRAME, type_name::<CameraFrameV1>()),
             (services::SIM_KINECT, type_name::<CameraFrameV1>()),
             (services::SIM_TRUTH, type_name::<BlockDetectionsV1>()),
@@ -107,19 +109,19 @@ mod layout_tests {
             ),
             ("KnotV1", size_of::<KnotV1>(), align_of::<KnotV1>()),
             (
-                "TrajectoryV1",
-                size_of::<TrajectoryV1>(),
-                align_of::<TrajectoryV1>(),
+                "TrajectoryV2",
+                size_of::<TrajectoryV2>(),
+                align_of::<TrajectoryV2>(),
             ),
             (
-                "GripperActionV1",
-                size_of::<GripperActionV1>(),
-                align_of::<GripperActionV1>(),
+                "GripperActionV2",
+                size_of::<GripperActionV2>(),
+                align_of::<GripperActionV2>(),
             ),
             (
-                "ArmCommandV1",
-                size_of::<ArmCommandV1>(),
-                align_of::<ArmCommandV1>(),
+                "ArmCommandV2",
+                size_of::<ArmCommandV2>(),
+                align_of::<ArmCommandV2>(),
             ),
             (
                 "CameraFrameV1",
@@ -133,9 +135,9 @@ mod layout_tests {
                 align_of::<BlockDetectionsV1>(),
             ),
             (
-                "ArmStatusV1",
-                size_of::<ArmStatusV1>(),
-                align_of::<ArmStatusV1>(),
+                "ArmStatusV2",
+                size_of::<ArmStatusV2>(),
+                align_of::<ArmStatusV2>(),
             ),
             (
                 "TaskStatusV1",
@@ -152,7 +154,7 @@ mod layout_tests {
             assert_eq!(size % align, 0, "{name}: no tail padding");
         }
         assert_eq!(size_of::<CameraFrameV1>(), 1_536_032);
-        assert_eq!(size_of::<TrajectoryV1>(), 4_128);
+        assert_eq!(size_of::<TrajectoryV2>(), 4_136);
         assert_eq!(size_of::<BlockDetectionsV1>(), 4_144);
     }
 
@@ -165,9 +167,9 @@ mod layout_tests {
         // Cache-line aligned payload starts make no promise here; 8 is what iceoryx2 guarantees
         // for these types. Rows of depth start 16-aligned relative to the array.
         assert_eq!((FRAME_WIDTH * size_of::<u16>()) % 16, 0);
-        assert_eq!(offset_of!(TrajectoryV1, knots), 32);
+        assert_eq!(offset_of!(TrajectoryV2, knots), 40);
         assert_eq!(offset_of!(BlockDetectionsV1, blocks), 48);
-        assert_eq!(offset_of!(ArmStatusV1, last_reject_text), 88);
+        assert_eq!(offset_of!(ArmStatusV2, last_reject_text), 88);
         assert_eq!(offset_of!(TaskStatusV1, message), 32);
     }
 
@@ -182,12 +184,12 @@ mod layout_tests {
         }
         header!(
             ArmStateV1,
-            TrajectoryV1,
-            GripperActionV1,
-            ArmCommandV1,
+            TrajectoryV2,
+            GripperActionV2,
+            ArmCommandV2,
             CameraFrameV1,
             BlockDetectionsV1,
-            ArmStatusV1,
+            ArmStatusV2,
             TaskStatusV1
         );
     }

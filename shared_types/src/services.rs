@@ -13,10 +13,10 @@
 //! | service | payload | rate | history | buffer (max) | why |
 //! |---|---|---|---|---|---|
 //! | [`ARM_STATE`] | [`ArmStateV1`](crate::ArmStateV1) | 1 kHz | 1 | 1 (64) | latest value; a recorder may buffer 64 ms |
-//! | [`ARM_STATUS`] | [`ArmStatusV1`](crate::ArmStatusV1) | ~10 Hz + changes | 1 | 4 (16) | latest value |
-//! | [`ARM_TRAJECTORY`] | [`TrajectoryV1`](crate::TrajectoryV1) | on demand | **0** | 4 (4) | a restarted servo loop must never replay an old plan |
-//! | [`ARM_COMMAND`] | [`ArmCommandV1`](crate::ArmCommandV1) | on demand | **0** | 8 (8) | never replay a `resume` to a late joiner |
-//! | [`GRIPPER_ACTION`] | [`GripperActionV1`](crate::GripperActionV1) | on demand | **0** | 4 (4) | as for commands |
+//! | [`ARM_STATUS`] | [`ArmStatusV2`](crate::ArmStatusV2) | ~10 Hz + changes | 1 | 4 (16) | latest value |
+//! | [`ARM_TRAJECTORY`] | [`TrajectoryV2`](crate::TrajectoryV2) | on demand | **0** | 4 (4) | a restarted servo loop must never replay an old plan |
+//! | [`ARM_COMMAND`] | [`ArmCommandV2`](crate::ArmCommandV2) | on demand | **0** | 8 (8) | never replay a `resume` to a late joiner |
+//! | [`GRIPPER_ACTION`] | [`GripperActionV2`](crate::GripperActionV2) | on demand | **0** | 4 (4) | as for commands |
 //! | [`CAMERA_FRAME`] | [`CameraFrameV1`](crate::CameraFrameV1) | 30 Hz | 1 | 1 (2) | newest frame only; 1.5 MB per sample |
 //! | [`SIM_KINECT`] | [`CameraFrameV1`](crate::CameraFrameV1) | 30 Hz | 1 | 1 (2) | as camera/frame |
 //! | [`SIM_TRUTH`] | [`BlockDetectionsV1`](crate::BlockDetectionsV1) | 30 Hz | 1 | 1 (4) | latest value |
@@ -179,7 +179,7 @@ pub const ARM_STATE: &str = "arm/state";
 /// QoS of [`ARM_STATE`].
 pub const ARM_STATE_QOS: Qos = Qos::latest(64);
 
-/// Servo loop health, [`ArmStatusV1`](crate::ArmStatusV1).
+/// Servo loop health, [`ArmStatusV2`](crate::ArmStatusV2).
 pub const ARM_STATUS: &str = "arm/status";
 /// QoS of [`ARM_STATUS`]: subscribers keep 4 so no mode change is missed between polls.
 pub const ARM_STATUS_QOS: Qos = Qos {
@@ -187,17 +187,17 @@ pub const ARM_STATUS_QOS: Qos = Qos {
     ..Qos::latest(16)
 };
 
-/// Plans to the servo loop, [`TrajectoryV1`](crate::TrajectoryV1); planner and CLI publish.
+/// Plans to the servo loop, [`TrajectoryV2`](crate::TrajectoryV2); planner and CLI publish.
 pub const ARM_TRAJECTORY: &str = "arm/trajectory";
 /// QoS of [`ARM_TRAJECTORY`].
 pub const ARM_TRAJECTORY_QOS: Qos = Qos::command(4, 2);
 
-/// Operator commands to the servo loop, [`ArmCommandV1`](crate::ArmCommandV1).
+/// Operator commands to the servo loop, [`ArmCommandV2`](crate::ArmCommandV2).
 pub const ARM_COMMAND: &str = "arm/command";
 /// QoS of [`ARM_COMMAND`]: CLI, supervisor, planner and a spare may publish.
 pub const ARM_COMMAND_QOS: Qos = Qos::command(8, 4);
 
-/// Pump switching outside a plan, [`GripperActionV1`](crate::GripperActionV1).
+/// Pump switching outside a plan, [`GripperActionV2`](crate::GripperActionV2).
 pub const GRIPPER_ACTION: &str = "gripper/action";
 /// QoS of [`GRIPPER_ACTION`].
 pub const GRIPPER_ACTION_QOS: Qos = Qos::command(4, 2);
@@ -252,22 +252,22 @@ pub const TOPICS: [Topic; 10] = [
     },
     Topic {
         name: ARM_STATUS,
-        payload_type: "rexarm::ArmStatusV1",
+        payload_type: "rexarm::ArmStatusV2",
         qos: ARM_STATUS_QOS,
     },
     Topic {
         name: ARM_TRAJECTORY,
-        payload_type: "rexarm::TrajectoryV1",
+        payload_type: "rexarm::TrajectoryV2",
         qos: ARM_TRAJECTORY_QOS,
     },
     Topic {
         name: ARM_COMMAND,
-        payload_type: "rexarm::ArmCommandV1",
+        payload_type: "rexarm::ArmCommandV2",
         qos: ARM_COMMAND_QOS,
     },
     Topic {
         name: GRIPPER_ACTION,
-        payload_type: "rexarm::GripperActionV1",
+        payload_type: "rexarm::GripperActionV2",
         qos: GRIPPER_ACTION_QOS,
     },
     Topic {

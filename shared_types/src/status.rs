@@ -1,17 +1,17 @@
-//! Slow-rate health reports: the servo loop's [`ArmStatusV1`] and the planner's
+//! Slow-rate health reports: the servo loop's [`ArmStatusV2`] and the planner's
 //! [`TaskStatusV1`].
 
 use iceoryx2::prelude::ZeroCopySend;
 
 use crate::{
-    ArmMode, BlockColor, JOINT_COUNT, RejectCode, TEXT_CAPACITY, TaskKind, TaskStep, WireError,
-    WireText,
+    ArmMode, BlockColor, COMMANDER_NAME_CAPACITY, JOINT_COUNT, RejectCode, TEXT_CAPACITY, TaskKind,
+    TaskStep, WireError, WireText,
 };
 
-/// Fault bits of [`ArmStatusV1::faults`].
+/// Fault bits of [`ArmStatusV2::faults`].
 ///
 /// A bit is set while its condition holds; the servo loop counts the events behind it in the
-/// counters of [`ArmStatusV1`].
+/// counters of [`ArmStatusV2`].
 pub mod faults {
     use crate::JOINT_COUNT;
 
@@ -98,9 +98,9 @@ pub mod faults {
 /// Counters count since the servo loop started and never reset, so a reader can difference two
 /// samples.
 #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
-#[type_name("rexarm::ArmStatusV1")]
+#[type_name("rexarm::ArmStatusV2")]
 #[repr(C)]
-pub struct ArmStatusV1 {
+pub struct ArmStatusV2 {
     /// Sample counter of the publisher, +1 per sample.
     pub seq: u64,
     /// CLOCK_MONOTONIC time of publication, ns.
@@ -131,23 +131,36 @@ pub struct ArmStatusV1 {
     pub pad: u8,
     /// Why the last plan was refused, for people (e.g. "knot 3: joint 2 at 2.31 rad > 2.18").
     pub last_reject_text: WireText<TEXT_CAPACITY>,
+    /// The commander holding the lease on the arm; 0 when nobody does.
+    pub lease_holder_id: u64,
+    /// Commands refused (a lease held by another, an e-stop cleared while unsafe, a bad field).
+    pub rejected_commands: u64,
+    /// How long the lease lasts without another word from its holder, ms (0: no lease).
+    pub lease_remaining_ms: u32,
+    /// Explicit padding, always zero.
+    pub pad2: [u8; 4],
+    /// The lease holder's name, for people.
+    pub lease_holder_name: WireText<COMMANDER_NAME_CAPACITY>,
+    /// Why the last command was refused, for people.
+    pub last_command_reject_text: WireText<TEXT_CAPACITY>,
 }
-const _: () = assert!(size_of::<ArmStatusV1>() == 88 + TEXT_CAPACITY);
+const _: () =
+    assert!(size_of::<ArmStatusV2>() == 88 + 24 + COMMANDER_NAME_CAPACITY + 2 * TEXT_CAPACITY);
 
-impl ArmStatusV1 {
+impl ArmStatusV2 {
     /// The decoded [`mode`](Self::mode) field.
     pub const fn mode(&self) -> Result<ArmMode, WireError> {
-        ArmMode::from_wire(self.mode, "ArmStatusV1.mode")
+        ArmMode::from_wire(self.mode, "ArmStatusV2.mode")
     }
 
     /// The decoded [`last_reject_code`](Self::last_reject_code) field.
     pub const fn last_reject_code(&self) -> Result<RejectCode, WireError> {
-        RejectCode::from_wire(self.last_reject_code, "ArmStatusV1.last_reject_code")
+        RejectCode::from_wire(self.last_reject_code, "ArmStatusV2.last_reject_code")
     }
 
     /// The decoded [`last_reject_text`](Self::last_reject_text) field.
     pub fn last_reject_text(&self) -> Result<&str, WireError> {
-        self.last_reject_text.decode("ArmStatusV1.last_reject_text")
+        self.last_reject_text.decode("ArmStatusV2.last_reject_text")
     }
 
     /// Records a refusal: plan, code and text (truncated to [`TEXT_CAPACITY`] bytes on a char
@@ -157,6 +170,24 @@ impl ArmStatusV1 {
         self.last_reject_code = code.code();
         self.last_reject_text.set(text);
         self.rejected_plans += 1;
+    }
+
+    /// Records a refused command and why, and counts it.
+    pub fn record_command_reject(&mut self, text: &str) {
+        self.last_command_reject_text.set(text);
+        self.rejected_commands += 1;
+    }
+
+    /// The decoded [`lease_holder_name`](Self::lease_holder_name) field.
+    pub fn lease_holder_name(&self) -> Result<&str, WireError> {
+        self.lease_holder_name
+            .decode("ArmStatusV2.lease_holder_name")
+    }
+
+    /// The decoded [`last_command_reject_text`](Self::last_command_reject_text) field.
+    pub fn last_command_reject_text(&self) -> Result<&str, WireError> {
+        self.last_command_reject_text
+            .decode("ArmStatusV2.last_command_reject_text")
     }
 
     /// Whether servo `joint` (index, id `joint + 1`) is flagged silent.
@@ -169,10 +200,12 @@ impl ArmStatusV1 {
         self.mode()?;
         self.last_reject_code()?;
         self.last_reject_text()?;
+        self.lease_holder_name()?;
+        self.last_command_reject_text()?;
         let reserved = self.faults & !faults::KNOWN;
         if reserved != 0 {
             return Err(WireError::ReservedBits {
-                field: "ArmStatusV1.faults",
+                field: "ArmStatusV2.faults",
                 value: self.faults,
                 reserved,
             });
@@ -286,7 +319,7 @@ mod tests {
 
     #[test]
     fn record_reject_truncates_the_text_and_counts() {
-        let mut s = ArmStatusV1::default();
+        let mut s = ArmStatusV2::default();
         let long = "joint 2 beyond its limit: ".repeat(10);
         s.record_reject(42, RejectCode::JointLimit, &long);
         assert_eq!(s.rejected_plans, 1);
@@ -300,9 +333,9 @@ mod tests {
 
     #[test]
     fn arm_status_rejects_reserved_fault_bits_and_bad_codes() {
-        let mut s = ArmStatusV1 {
+        let mut s = ArmStatusV2 {
             faults: faults::SERVO_ERROR[5],
-            ..ArmStatusV1::default()
+            ..ArmStatusV2::default()
         };
         assert_eq!(s.validate(), Ok(()));
         assert!(!s.servo_silent(5));
@@ -313,7 +346,7 @@ mod tests {
         assert_eq!(
             s.validate(),
             Err(WireError::ReservedBits {
-                field: "ArmStatusV1.faults",
+                field: "ArmStatusV2.faults",
                 value: s.faults,
                 reserved: 1 << 30
             })
@@ -323,7 +356,7 @@ mod tests {
         assert!(matches!(
             s.validate(),
             Err(WireError::InvalidEnum {
-                field: "ArmStatusV1.last_reject_code",
+                field: "ArmStatusV2.last_reject_code",
                 value: 999,
                 ..
             })

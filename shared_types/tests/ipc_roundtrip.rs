@@ -80,12 +80,13 @@ fn arm_state_round_trips() -> TestResult {
 
 #[test]
 fn trajectory_round_trips() -> TestResult {
-    let mut plan = TrajectoryV1 {
+    let mut plan = TrajectoryV2 {
         seq: 3,
         stamp_ns: 77,
         plan_id: 0xDEAD_BEEF,
+        commander_id: 0xC0FFEE,
         scaling: trajectory::TimeScaling::Quintic as u8,
-        ..TrajectoryV1::default()
+        ..TrajectoryV2::default()
     };
     for i in 0..MAX_KNOTS {
         let q = core::array::from_fn(|j| (i * JOINT_COUNT + j) as f64 * 1e-3);
@@ -101,11 +102,12 @@ fn trajectory_round_trips() -> TestResult {
 
 #[test]
 fn gripper_action_round_trips() -> TestResult {
-    let action = GripperActionV1 {
+    let action = GripperActionV2 {
         seq: 1,
         stamp_ns: 2,
+        commander_id: 3,
         pump_on: 1,
-        ..GripperActionV1::default()
+        ..GripperActionV2::default()
     };
     round_trip(
         names("gripper").gripper_action(),
@@ -116,7 +118,7 @@ fn gripper_action_round_trips() -> TestResult {
 
 #[test]
 fn arm_command_round_trips() -> TestResult {
-    let command = ArmCommandV1::new(5, 6, ArmCommandKind::Resume);
+    let command = ArmCommandV2::new(5, 6, (9, "tester"), ArmCommandKind::Resume).with_lease_ms(300);
     round_trip(
         names("command").arm_command(),
         services::ARM_COMMAND_QOS,
@@ -161,7 +163,7 @@ fn block_detections_round_trip() -> TestResult {
 
 #[test]
 fn arm_status_round_trips() -> TestResult {
-    let mut status = ArmStatusV1 {
+    let mut status = ArmStatusV2 {
         seq: 8,
         stamp_ns: 9,
         cycles: 1_000_000,
@@ -172,7 +174,7 @@ fn arm_status_round_trips() -> TestResult {
         active_plan_id: 13,
         faults: faults::GRIPPER_SILENT | faults::SERVO_SILENT[3],
         mode: ArmMode::Faulted.code(),
-        ..ArmStatusV1::default()
+        ..ArmStatusV2::default()
     };
     status.record_reject(
         11,
@@ -347,12 +349,12 @@ fn a_service_refuses_another_payload_type() -> TestResult {
     let node = node()?;
     let _service = node
         .service_builder(names.arm_command())
-        .publish_subscribe::<ArmCommandV1>()
+        .publish_subscribe::<ArmCommandV2>()
         .create()?;
     // Same size and alignment, different type name.
     let other = node
         .service_builder(names.arm_command())
-        .publish_subscribe::<GripperActionV1>()
+        .publish_subscribe::<GripperActionV2>()
         .open();
     assert!(other.is_err());
     Ok(())
@@ -389,11 +391,16 @@ fn history_replays_state_but_never_commands() -> TestResult {
     let commands = qos
         .apply(
             node.service_builder(names.arm_command())
-                .publish_subscribe::<ArmCommandV1>(),
+                .publish_subscribe::<ArmCommandV2>(),
         )
         .create()?;
     let command_pub = qos.apply_publisher(commands.publisher_builder()).create()?;
-    command_pub.send_copy(ArmCommandV1::new(1, 1, ArmCommandKind::Resume))?;
+    command_pub.send_copy(ArmCommandV2::new(
+        1,
+        1,
+        (9, "tester"),
+        ArmCommandKind::Resume,
+    ))?;
     let late = qos
         .apply_subscriber(commands.subscriber_builder())
         .create()?;

@@ -21,7 +21,10 @@ use rt_config::CellConfig;
 use rt_config::timer::monotonic_ns;
 use servo_loop::core::{CoreConfig, CoreOptions, JointMap};
 use shared_types::services::{self, ServiceNames};
-use shared_types::{ArmMode, ArmStateV1, ArmStatusV1, JOINT_COUNT, KnotV1, TrajectoryV1, faults};
+use shared_types::{
+    ArmCommandV2, ArmMode, ArmStateV1, ArmStatusV2, Commander, JOINT_COUNT, KnotV1, TrajectoryV2,
+    faults,
+};
 use system_tests::{Proc, keep_all_subscriber, test_cell_file};
 
 const MS: u64 = 1_000_000;
@@ -29,10 +32,12 @@ const MS: u64 = 1_000_000;
 /// The test's side of the wire: arm state and status in, plans out.
 struct Operator {
     state: Subscriber<ipc::Service, ArmStateV1, ()>,
-    status: Subscriber<ipc::Service, ArmStatusV1, ()>,
-    plans: Publisher<ipc::Service, TrajectoryV1, ()>,
+    status: Subscriber<ipc::Service, ArmStatusV2, ()>,
+    plans: Publisher<ipc::Service, TrajectoryV2, ()>,
+    commands: Publisher<ipc::Service, ArmCommandV2, ()>,
+    commander: Commander,
     states: Vec<ArmStateV1>,
-    statuses: Vec<ArmStatusV1>,
+    statuses: Vec<ArmStatusV2>,
     _node: Node<ipc::Service>,
 }
 
@@ -46,7 +51,18 @@ impl Operator {
         let plans = qos
             .apply(
                 node.service_builder(names.arm_trajectory())
-                    .publish_subscribe::<TrajectoryV1>(),
+                    .publish_subscribe::<TrajectoryV2>(),
+            )
+            .open_or_create()
+            .unwrap()
+            .publisher_builder()
+            .create()
+            .unwrap();
+        let qos = services::ARM_COMMAND_QOS;
+        let commands = qos
+            .apply(
+                node.service_builder(names.arm_command())
+                    .publish_subscribe::<ArmCommandV2>(),
             )
             .open_or_create()
             .unwrap()
@@ -57,6 +73,9 @@ impl Operator {
             state,
             status,
             plans,
+            commands,
+            // The operator holds the lease on the arm while it watches (renewed in `poll`).
+            commander: Commander::new(0x0be5, "servo_path test", 1_000),
             states: Vec::new(),
             statuses: Vec::new(),
             _node: node,
@@ -64,6 +83,9 @@ impl Operator {
     }
 
     fn poll(&mut self) {
+        if let Some(claim) = self.commander.claim_due(monotonic_ns()) {
+            self.commands.send_copy(claim).unwrap();
+        }
         while let Some(s) = self.state.receive().unwrap() {
             self.states.push(*s.payload());
         }
@@ -86,8 +108,8 @@ impl Operator {
         &mut self,
         timeout: Duration,
         what: &str,
-        test: impl Fn(&ArmStatusV1) -> bool,
-    ) -> ArmStatusV1 {
+        test: impl Fn(&ArmStatusV2) -> bool,
+    ) -> ArmStatusV2 {
         let start = Instant::now();
         let from = self.statuses.len();
         while start.elapsed() < timeout {
@@ -108,8 +130,18 @@ impl Operator {
         *self.states.last().expect("arm/state samples")
     }
 
-    fn send(&mut self, plan: &TrajectoryV1) {
-        let delivered = self.plans.send_copy(*plan).unwrap();
+    /// Waits until the operator holds the lease.
+    fn take_lease(&mut self) {
+        let id = self.commander.id();
+        self.until_status(Duration::from_secs(5), "with the operator's lease", |s| {
+            s.lease_holder_id == id
+        });
+    }
+
+    fn send(&mut self, plan: &TrajectoryV2) {
+        let mut plan = *plan;
+        plan.commander_id = self.commander.id();
+        let delivered = self.plans.send_copy(plan).unwrap();
         assert_eq!(delivered, 1, "the servo loop subscribes arm/trajectory");
     }
 }
@@ -124,13 +156,13 @@ fn plan_through(
     limits_rad_s: &[f64; JOINT_COUNT],
     dwell_ms: u64,
     pump: (usize, usize),
-) -> TrajectoryV1 {
-    let mut plan = TrajectoryV1 {
+) -> TrajectoryV2 {
+    let mut plan = TrajectoryV2 {
         seq: id,
         stamp_ns: monotonic_ns(),
         plan_id: id,
         scaling: 1, // cubic
-        ..TrajectoryV1::default()
+        ..TrajectoryV2::default()
     };
     plan.push_knot(KnotV1::new(0, start, false)).unwrap();
     let (mut t_ms, mut from) = (0u64, start);
@@ -246,6 +278,7 @@ fn five_waypoints_with_corrupted_status_then_a_bus_outage() {
     op.until_status(Duration::from_secs(5), "holding", |s| {
         s.mode == ArmMode::Holding.code()
     });
+    op.take_lease();
     let start = op.latest_state().position_rad;
     let dwell_ms = 600;
     let plan = plan_through(1, start, &WAYPOINTS, &rig.limits_rad_s, dwell_ms, (1, 3));

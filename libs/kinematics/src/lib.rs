@@ -25,6 +25,7 @@ mod error;
 pub mod grasp;
 pub mod ik;
 mod se3;
+pub mod solids;
 
 pub use arm::{Arm, JointLimit, LinkLengths};
 pub use dh::{ChainFrames, DhRow, DhTable, FrameSet, JOINT_NAMES, chain};

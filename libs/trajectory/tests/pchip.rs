@@ -439,7 +439,7 @@ fn peak_figures_of_the_other_scalings() {
 
 #[test]
 fn knot_times_rounded_to_whole_ns_stay_within_a_small_slack() {
-    // The wire (shared_types::TrajectoryV1) carries knot times in whole ns. The knot velocities of
+    // The wire (shared_types::TrajectoryV2) carries knot times in whole ns. The knot velocities of
     // the rebuilt plan then move by about the relative rounding of the durations, far below the
     // servo loop's 1e-6 slack on the speed limits.
     let (home, waypoints) = stacking_cycle();

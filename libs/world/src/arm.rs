@@ -6,6 +6,7 @@
 //! (frame 6, the cup face: a capsule on the wrist axis, which lies `a6` from the cup axis, and the
 //! rigid cup body, a cylinder on the cup axis ending `lip_mm` behind the cup face).
 
+use kinematics::solids::{ArmShape, Solid};
 use kinematics::{ChainFrames, FrameSet, JOINTS, Joints, Se3};
 use nalgebra::Vector3;
 use rapier3d_f64::glamx::{DQuat, DVec3};
@@ -63,10 +64,8 @@ impl ArmBodies {
     /// Builds the bodies at the joints `q_rad`.
     pub fn new(physics: &mut Physics, config: &WorldConfig, q_rad: &Joints) -> Self {
         let frames = config.arm.fk_frames(FrameSet::Upright, q_rad);
-        let links = config.arm.links();
         let s = &config.solids;
         let mm = M_PER_MM;
-        let o = |i: usize| frames.frames[i].translation_mm;
         let mut colliders = Vec::new();
         let mut bodies = [RigidBodyHandle::invalid(); 4];
         for (k, &frame) in BODY_FRAMES.iter().enumerate() {
@@ -86,57 +85,29 @@ impl ArmBodies {
                     .insert_with_parent(collider, bodies[body], &mut physics.bodies);
             colliders.push(handle);
         };
-        // Turret: from the board to a turret radius below the shoulder axis.
-        let top = (links.l01_mm - s.turret_radius_mm).max(1.0);
-        let (pose, half) = cylinder_between(
-            local(&frames, 1, Vector3::zeros()),
-            local(&frames, 1, Vector3::new(0.0, 0.0, top)),
-        );
-        attach(
-            physics,
-            0,
-            ColliderBuilder::cylinder(half, s.turret_radius_mm * mm).position(pose),
-        );
-        // Upper arm and forearm.
-        attach(
-            physics,
-            1,
-            ColliderBuilder::capsule_from_endpoints(
-                local(&frames, 2, o(1)),
-                local(&frames, 2, o(2)),
-                s.upper_arm_radius_mm * mm,
-            ),
-        );
-        attach(
-            physics,
-            2,
-            ColliderBuilder::capsule_from_endpoints(
-                local(&frames, 3, o(3)),
-                local(&frames, 3, o(4)),
-                s.forearm_radius_mm * mm,
-            ),
-        );
-        // Hand, in the cup frame: z along the approach, the wrist axis at x = a6.
-        let behind = config.gripper.lip_mm + s.cup_body_length_mm;
-        let wrist_end = (links.d56_mm - behind).max(0.0);
-        let wrist_a = DVec3::new(links.a6_mm, 0.0, -links.d56_mm) * mm;
-        let wrist_b = DVec3::new(links.a6_mm, 0.0, -(links.d56_mm - wrist_end)) * mm;
-        if wrist_end > 0.0 {
-            attach(
-                physics,
-                3,
-                ColliderBuilder::capsule_from_endpoints(wrist_a, wrist_b, s.wrist_radius_mm * mm),
-            );
+        // The solids of `kinematics::solids`, the shapes the servo loop checks plans against:
+        // each capsule's axis in its body's frame; the turret and the cup body as cylinders.
+        let shape = ArmShape::at(&config.arm, s, config.gripper.lip_mm, q_rad);
+        for (k, solid) in Solid::ALL.iter().enumerate() {
+            let c = shape.get(*solid);
+            let frame = shape.frames[k];
+            let body = BODY_FRAMES
+                .iter()
+                .position(|&f| f == frame)
+                .unwrap_or(BODY_FRAMES.len() - 1);
+            let (a, b) = (local(&frames, frame, c.a_mm), local(&frames, frame, c.b_mm));
+            if (b - a).length() <= 0.0 {
+                continue;
+            }
+            let builder = match solid {
+                Solid::Turret | Solid::Cup => {
+                    let (pose, half) = cylinder_between(a, b);
+                    ColliderBuilder::cylinder(half, c.radius_mm * mm).position(pose)
+                }
+                _ => ColliderBuilder::capsule_from_endpoints(a, b, c.radius_mm * mm),
+            };
+            attach(physics, body, builder);
         }
-        let (pose, half) = cylinder_between(
-            DVec3::new(0.0, 0.0, -behind) * mm,
-            DVec3::new(0.0, 0.0, -config.gripper.lip_mm) * mm,
-        );
-        attach(
-            physics,
-            3,
-            ColliderBuilder::cylinder(half, s.cup_body_radius_mm * mm).position(pose),
-        );
         Self { bodies, colliders }
     }
 

@@ -97,36 +97,8 @@ impl Default for MonitorModel {
     }
 }
 
-/// Sizes of the arm's solids, mm (what the links can hit).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct ArmSolids {
-    /// Radius of the base turret (a cylinder from the board to the shoulder axis).
-    pub turret_radius_mm: f64,
-    /// Radius of the upper arm's capsule (shoulder to elbow).
-    pub upper_arm_radius_mm: f64,
-    /// Radius of the forearm's capsule (elbow to wrist centre).
-    pub forearm_radius_mm: f64,
-    /// Radius of the wrist's capsule (wrist centre towards the cup).
-    pub wrist_radius_mm: f64,
-    /// Radius of the rigid cup body (a cylinder on the cup axis).
-    pub cup_body_radius_mm: f64,
-    /// Length of the cup body along the cup axis, mm.
-    pub cup_body_length_mm: f64,
-}
-
-impl Default for ArmSolids {
-    fn default() -> Self {
-        // The renderer draws 48 / 42 / 36 / 30 mm wide boxes; capsules of those diameters.
-        Self {
-            turret_radius_mm: 24.0,
-            upper_arm_radius_mm: 18.0,
-            forearm_radius_mm: 16.0,
-            wrist_radius_mm: 13.0,
-            cup_body_radius_mm: 10.0,
-            cup_body_length_mm: 30.0,
-        }
-    }
-}
+/// Sizes of the arm's solids: one geometry with the servo loop's motion check.
+pub use kinematics::solids::ArmSolids;
 
 /// Everything [`World::new`](crate::World::new) and [`Scene::random`](crate::Scene::random) need.
 #[derive(Debug, Clone, PartialEq)]

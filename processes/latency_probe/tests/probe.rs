@@ -11,7 +11,7 @@ use std::time::{Duration, Instant};
 use iceoryx2::prelude::*;
 use serde_json::Value;
 use shared_types::services::{ARM_STATE_QOS, ARM_STATUS_QOS, ServiceNames};
-use shared_types::{ArmMode, ArmStateV1, ArmStatusV1};
+use shared_types::{ArmMode, ArmStateV1, ArmStatusV2};
 
 fn repo() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
@@ -204,12 +204,12 @@ fn state(seq: u64) -> ArmStateV1 {
     }
 }
 
-fn status(seq: u64) -> ArmStatusV1 {
-    ArmStatusV1 {
+fn status(seq: u64) -> ArmStatusV2 {
+    ArmStatusV2 {
         seq,
         cycles: 100 + seq,
         overruns: if seq >= 100 { 8 } else { 5 },
-        ..ArmStatusV1::default()
+        ..ArmStatusV2::default()
     }
 }
 
@@ -231,7 +231,7 @@ fn servo_reads_lateness_gaps_and_overruns_from_a_publisher() {
     let status_service = ARM_STATUS_QOS
         .apply(
             node.service_builder(names.arm_status())
-                .publish_subscribe::<ArmStatusV1>(),
+                .publish_subscribe::<ArmStatusV2>(),
         )
         .open_or_create()
         .unwrap();

@@ -9,7 +9,7 @@ use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
 use shared_types::services::{self, ServiceNames};
 use shared_types::{
-    ArmCommandKind, ArmCommandV1, ArmStateV1, ArmStatusV1, GripperActionV1, TrajectoryV1,
+    ArmCommandKind, ArmCommandV2, ArmStateV1, ArmStatusV2, Commander, GripperActionV2, TrajectoryV2,
 };
 use trajectory::Plan;
 
@@ -25,12 +25,14 @@ pub fn now_ns() -> u64 {
 pub struct ArmLink {
     names: ServiceNames,
     state: Subscriber<ipc::Service, ArmStateV1, ()>,
-    status: Subscriber<ipc::Service, ArmStatusV1, ()>,
-    command: Publisher<ipc::Service, ArmCommandV1, ()>,
-    trajectory: Publisher<ipc::Service, TrajectoryV1, ()>,
-    gripper: Publisher<ipc::Service, GripperActionV1, ()>,
-    last_status: Option<ArmStatusV1>,
+    status: Subscriber<ipc::Service, ArmStatusV2, ()>,
+    command: Publisher<ipc::Service, ArmCommandV2, ()>,
+    trajectory: Publisher<ipc::Service, TrajectoryV2, ()>,
+    gripper: Publisher<ipc::Service, GripperActionV2, ()>,
+    last_status: Option<ArmStatusV2>,
     seq: u64,
+    commander: Commander,
+    leased: bool,
     // Declared last: the ports above are dropped before their node.
     node: Node<ipc::Service>,
 }
@@ -53,8 +55,9 @@ macro_rules! open_service {
 }
 
 impl ArmLink {
-    /// Opens the services of namespace `namespace` (creating them if the servo loop has not yet).
-    pub fn open(namespace: &str) -> anyhow::Result<Self> {
+    /// Opens the services of namespace `namespace` (creating them if the servo loop has not yet),
+    /// as the commander `name` (what the others see when this command holds the arm).
+    pub fn open(namespace: &str, name: &str) -> anyhow::Result<Self> {
         let names = ServiceNames::new(namespace).map_err(|e| anyhow!("--namespace: {e}"))?;
         let node = NodeBuilder::new()
             .create::<ipc::Service>()
@@ -69,25 +72,25 @@ impl ArmLink {
         let status_service = open_service!(
             node,
             names.arm_status(),
-            ArmStatusV1,
+            ArmStatusV2,
             services::ARM_STATUS_QOS
         )?;
         let command_service = open_service!(
             node,
             names.arm_command(),
-            ArmCommandV1,
+            ArmCommandV2,
             services::ARM_COMMAND_QOS
         )?;
         let trajectory_service = open_service!(
             node,
             names.arm_trajectory(),
-            TrajectoryV1,
+            TrajectoryV2,
             services::ARM_TRAJECTORY_QOS
         )?;
         let gripper_service = open_service!(
             node,
             names.gripper_action(),
-            GripperActionV1,
+            GripperActionV2,
             services::GRIPPER_ACTION_QOS
         )?;
         let port = |what: &str, e: &dyn core::fmt::Debug| anyhow!("{what} port: {e:?}");
@@ -120,13 +123,58 @@ impl ArmLink {
             gripper,
             last_status: None,
             seq: 0,
+            commander: Commander::for_this_process(name, 1),
+            leased: false,
             node,
         })
     }
 
-    /// Sleeps `duration`; false when SIGINT or SIGTERM asked the command to stop.
-    pub fn sleep(&self, duration: Duration) -> bool {
+    /// Sleeps `duration` (keeping a lease taken alive); false when SIGINT or SIGTERM asked the
+    /// command to stop.
+    pub fn sleep(&mut self, duration: Duration) -> bool {
+        if self.leased
+            && let Some(claim) = self.commander.claim_due(now_ns())
+            && let Err(e) = self.send_command(claim)
+        {
+            eprintln!("warning: lease not renewed: {e:#}");
+        }
         self.node.wait(duration).is_ok()
+    }
+
+    /// Takes the lease on the arm, waiting up to `timeout`: the servo loop moves the arm for one
+    /// commander at a time. An error names who holds it. Kept alive by [`sleep`](Self::sleep)
+    /// and given back when the link is dropped.
+    pub fn take_lease(&mut self, timeout: Duration) -> anyhow::Result<()> {
+        let start = Instant::now();
+        self.leased = true;
+        loop {
+            if let Some(claim) = self.commander.claim_due(now_ns()) {
+                self.send_command(claim)?;
+            }
+            if let Some(status) = self.poll_status()? {
+                if self.commander.holds(&status) {
+                    return Ok(());
+                }
+                if start.elapsed() > timeout {
+                    self.leased = false;
+                    bail!(
+                        "the arm is held by {} ({:#x}), not free within {} ms",
+                        status.lease_holder_name().unwrap_or("?"),
+                        status.lease_holder_id,
+                        timeout.as_millis()
+                    );
+                }
+            } else if start.elapsed() > timeout {
+                self.leased = false;
+                bail!(
+                    "no arm/status within {} ms: is servo_loop running?",
+                    timeout.as_millis()
+                );
+            }
+            if self.node.wait(POLL).is_err() {
+                bail!("interrupted while taking the lease");
+            }
+        }
     }
 
     /// The newest arm state received since the last call, if any.
@@ -148,7 +196,7 @@ impl ArmLink {
     }
 
     /// The next arm state, waiting up to `timeout`; an error naming the namespace when none comes.
-    pub fn wait_state(&self, timeout: Duration) -> anyhow::Result<ArmStateV1> {
+    pub fn wait_state(&mut self, timeout: Duration) -> anyhow::Result<ArmStateV1> {
         let start = Instant::now();
         loop {
             if let Some(state) = self.poll_state()? {
@@ -168,7 +216,7 @@ impl ArmLink {
     }
 
     /// The newest status received so far (kept across calls).
-    pub fn poll_status(&mut self) -> anyhow::Result<Option<ArmStatusV1>> {
+    pub fn poll_status(&mut self) -> anyhow::Result<Option<ArmStatusV2>> {
         while let Some(sample) = self
             .status
             .receive()
@@ -190,7 +238,11 @@ impl ArmLink {
 
     /// Sends an operator command.
     pub fn command(&mut self, kind: ArmCommandKind) -> anyhow::Result<()> {
-        let sample = ArmCommandV1::new(self.next_seq(), now_ns(), kind);
+        let sample = self.commander.command(now_ns(), kind);
+        self.send_command(sample)
+    }
+
+    fn send_command(&mut self, sample: ArmCommandV2) -> anyhow::Result<()> {
         self.command
             .loan_uninit()
             .map_err(|e| anyhow!("arm/command loan: {e:?}"))?
@@ -202,12 +254,7 @@ impl ArmLink {
 
     /// Switches the pump outside a plan.
     pub fn pump(&mut self, on: bool) -> anyhow::Result<()> {
-        let sample = GripperActionV1 {
-            seq: self.next_seq(),
-            stamp_ns: now_ns(),
-            pump_on: u8::from(on),
-            pad: [0; 7],
-        };
+        let sample = self.commander.gripper_action(now_ns(), on);
         self.gripper
             .loan_uninit()
             .map_err(|e| anyhow!("gripper/action loan: {e:?}"))?
@@ -224,14 +271,26 @@ impl ArmLink {
             .trajectory
             .loan_uninit()
             .map_err(|e| anyhow!("arm/trajectory loan: {e:?}"))?
-            .write_payload(TrajectoryV1::default());
+            .write_payload(TrajectoryV2::default());
         sample
             .payload_mut()
-            .write_plan(seq, now_ns(), plan_id, plan)
+            .write_plan(seq, now_ns(), (self.commander.id(), plan_id), plan)
             .context("the plan does not fit one trajectory sample")?;
         sample
             .send()
             .map_err(|e| anyhow!("arm/trajectory send: {e:?}"))?;
         Ok(())
+    }
+}
+
+impl Drop for ArmLink {
+    /// Gives a lease taken back, so the next commander need not wait for it to lapse.
+    fn drop(&mut self) {
+        if self.leased {
+            let release = self
+                .commander
+                .command(now_ns(), ArmCommandKind::ReleaseLease);
+            let _ = self.send_command(release);
+        }
     }
 }

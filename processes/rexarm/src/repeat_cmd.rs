@@ -12,7 +12,7 @@ use shared_types::{ArmCommandKind, ArmMode, ArmStateV1, MAX_KNOTS};
 use trajectory::{Plan, TimeScaling, Waypoint};
 
 use crate::arm_link::{ArmLink, now_ns};
-use crate::teach_cmd::{NamespaceArg, wait_mode};
+use crate::teach_cmd::{LEASE_TIMEOUT, NamespaceArg, wait_mode};
 use crate::waypoints::{self, Resolved};
 use crate::{CliError, load_config};
 
@@ -39,9 +39,6 @@ pub struct RepeatArgs {
     /// taught poses off; a slower replay passes closer to them.
     #[arg(long, default_value_t = 1.0)]
     pub speed_scale: f64,
-    /// Send the plan and exit without waiting for the arm to finish.
-    #[arg(long)]
-    pub no_wait: bool,
     #[command(flatten)]
     pub link: NamespaceArg,
 }
@@ -153,9 +150,10 @@ fn follow(link: &mut ArmLink, plan_id: u64, plan: &Plan) -> anyhow::Result<ArmSt
 /// `rexarm repeat`.
 pub fn repeat(config: &Path, args: &RepeatArgs) -> Result<String, CliError> {
     let cell = load_config(config)?;
-    let mut link = ArmLink::open(&args.link.namespace)?;
+    let mut link = ArmLink::open(&args.link.namespace, "rexarm repeat")?;
     let state = link.wait_state(Duration::from_secs(3))?;
     ready_for_plans(&state)?;
+    link.take_lease(LEASE_TIMEOUT)?;
     let resolved: Vec<Resolved> = waypoints::load(&args.file, cell.arm(), &state.position_rad)?;
     let points: Vec<Waypoint> = resolved
         .iter()
@@ -185,9 +183,6 @@ pub fn repeat(config: &Path, args: &RepeatArgs) -> Result<String, CliError> {
             plan.knots().len(),
             plan.duration_s()
         );
-        if args.no_wait {
-            return Ok(format!("sent plan {plan_id} ({:.2} s)", plan.duration_s()));
-        }
         last = follow(&mut link, plan_id, plan)?;
     }
     // The servos trail the plan by their controllers' lag: let them settle before judging.
@@ -236,6 +231,8 @@ pub enum ArmAction {
     Status,
     /// Emergency stop: torque off at once, latched until `enable`.
     Estop,
+    /// Stop smoothly along the path being followed and hold there, torque on.
+    Stop,
     /// Torque on, holding where the arm is (clears an e-stop).
     Enable,
     /// Torque off (the arm goes limp).
@@ -250,11 +247,19 @@ pub enum ArmAction {
 
 /// `rexarm arm`.
 pub fn arm(args: &ArmArgs) -> Result<String, CliError> {
-    let mut link = ArmLink::open(&args.link.namespace)?;
+    let mut link = ArmLink::open(&args.link.namespace, "rexarm arm")?;
     let state = link.wait_state(Duration::from_secs(3))?;
+    // Status, stop and e-stop are anyone's; the rest moves the arm, for the lease holder only.
+    if !matches!(
+        args.action,
+        ArmAction::Status | ArmAction::Estop | ArmAction::Stop
+    ) {
+        link.take_lease(LEASE_TIMEOUT)?;
+    }
     let command = match args.action {
         ArmAction::Status => None,
         ArmAction::Estop => Some((ArmCommandKind::Estop, Some(ArmMode::Estopped))),
+        ArmAction::Stop => Some((ArmCommandKind::Stop, Some(ArmMode::Holding))),
         ArmAction::Enable => Some((ArmCommandKind::EnableTorque, Some(ArmMode::Holding))),
         ArmAction::Disable => Some((ArmCommandKind::DisableTorque, Some(ArmMode::TorqueOff))),
         ArmAction::Resume => Some((ArmCommandKind::Resume, None)),
@@ -266,7 +271,7 @@ pub fn arm(args: &ArmArgs) -> Result<String, CliError> {
     if let Some((kind, mode)) = command {
         link.command(kind)?;
         if let Some(mode) = mode {
-            wait_mode(&link, mode)?;
+            wait_mode(&mut link, mode)?;
         }
     }
     // Let a status sample arrive (published at ~10 Hz).

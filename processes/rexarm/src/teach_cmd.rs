@@ -135,12 +135,26 @@ fn describe(q: &Joints) -> String {
 }
 
 /// Waits until the servo loop reports `mode`, or fails naming the mode it is in.
-pub(crate) fn wait_mode(link: &ArmLink, mode: ArmMode) -> anyhow::Result<ArmStateV1> {
+/// How long a command waits for another commander's lease to lapse.
+pub(crate) const LEASE_TIMEOUT: Duration = Duration::from_secs(2);
+
+pub(crate) fn wait_mode(link: &mut ArmLink, mode: ArmMode) -> anyhow::Result<ArmStateV1> {
     let start = Instant::now();
+    let refused_before = link.poll_status()?.map_or(0, |s| s.rejected_commands);
     loop {
         let state = link.wait_state(STATE_TIMEOUT)?;
         if state.mode() == Ok(mode) {
             return Ok(state);
+        }
+        if let Some(status) = link.poll_status()?
+            && status.rejected_commands > refused_before
+        {
+            bail!(
+                "the servo loop refused: {}",
+                status
+                    .last_command_reject_text()
+                    .unwrap_or("(unreadable reason)")
+            );
         }
         if start.elapsed() > MODE_TIMEOUT {
             let now = state.mode().map(ArmMode::name).unwrap_or("unknown");
@@ -172,10 +186,11 @@ pub fn teach(config: &Path, args: &TeachArgs) -> Result<String, CliError> {
     {
         return Err(anyhow!("--seconds must be positive, got {s}").into());
     }
-    let mut link = ArmLink::open(&args.link.namespace)?;
+    let mut link = ArmLink::open(&args.link.namespace, "rexarm teach")?;
     link.wait_state(STATE_TIMEOUT)?;
+    link.take_lease(LEASE_TIMEOUT)?;
     link.command(ArmCommandKind::DisableTorque)?;
-    let state = wait_mode(&link, ArmMode::TorqueOff)?;
+    let state = wait_mode(&mut link, ArmMode::TorqueOff)?;
     let mut pump_on = state.pump_on().unwrap_or(false);
     eprintln!(
         "teach: torque off; move the arm by hand. {}; `p` + Enter toggles the pump, `q` + Enter (or Ctrl-D) ends.",
@@ -251,7 +266,7 @@ pub fn teach(config: &Path, args: &TeachArgs) -> Result<String, CliError> {
     }
     if !args.keep_limp {
         link.command(ArmCommandKind::EnableTorque)?;
-        wait_mode(&link, ArmMode::Holding).context("turning the torque back on")?;
+        wait_mode(&mut link, ArmMode::Holding).context("turning the torque back on")?;
     }
     if taught.is_empty() {
         return Err(anyhow!("no waypoint recorded; {} not written", args.file.display()).into());

@@ -5,7 +5,7 @@
 use criterion::{Criterion, criterion_group, criterion_main};
 use dynamixel::proto1::{Status, StatusErrors};
 use servo_loop::core::{BusRx, Core, CoreConfig, CoreOptions, Inputs};
-use shared_types::{KnotV1, TrajectoryV1};
+use shared_types::{KnotV1, TrajectoryV2};
 
 const MS: u64 = 1_000_000;
 
@@ -36,7 +36,7 @@ fn bench(c: &mut Criterion) {
     let mut core = Core::new(cfg).unwrap();
     let mut now = 10_000 * MS;
     let mut pending: Option<usize> = None;
-    let mut step = |core: &mut Core, now: u64, plan: Option<&TrajectoryV1>| {
+    let mut step = |core: &mut Core, now: u64, plan: Option<&TrajectoryV2>| {
         let rx: &[u8] = pending.map_or(&[], |j| &replies[j]);
         let inputs = Inputs {
             trajectories: plan.map_or(&[], core::slice::from_ref),
@@ -54,10 +54,10 @@ fn bench(c: &mut Criterion) {
             step(&mut core, now, None);
         });
     });
-    let mut plan = TrajectoryV1 {
+    let mut plan = TrajectoryV2 {
         plan_id: 1,
         scaling: 1,
-        ..TrajectoryV1::default()
+        ..TrajectoryV2::default()
     };
     for i in 0..20u64 {
         let q = if i % 2 == 0 { 0.0 } else { 0.4 };

@@ -1,4 +1,4 @@
-//! The loop's iceoryx2 ports, created before the loop starts (and on the loop's thread: ports
+//! The loop's iceoryx2 ports (plans go to the checker thread, `crate::checker`), created before the loop starts (and on the loop's thread: ports
 //! are not `Send`), with the QoS of `shared_types::services`.
 
 use core::fmt::Debug;
@@ -7,7 +7,7 @@ use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
 use shared_types::services::{self, Qos, ServiceNames};
-use shared_types::{ArmCommandV1, ArmStateV1, ArmStatusV1, GripperActionV1, TrajectoryV1};
+use shared_types::{ArmCommandV2, ArmStateV1, ArmStatusV2, GripperActionV2};
 
 /// Samples of one kind read per cycle at most; the rest wait in the subscriber's queue.
 pub const MAX_PER_CYCLE: usize = 8;
@@ -15,10 +15,9 @@ pub const MAX_PER_CYCLE: usize = 8;
 /// Every port the loop uses.
 pub struct LoopPorts {
     state: Publisher<ipc::Service, ArmStateV1, ()>,
-    status: Publisher<ipc::Service, ArmStatusV1, ()>,
-    trajectories: Subscriber<ipc::Service, TrajectoryV1, ()>,
-    commands: Subscriber<ipc::Service, ArmCommandV1, ()>,
-    gripper_actions: Subscriber<ipc::Service, GripperActionV1, ()>,
+    status: Publisher<ipc::Service, ArmStatusV2, ()>,
+    commands: Subscriber<ipc::Service, ArmCommandV2, ()>,
+    gripper_actions: Subscriber<ipc::Service, GripperActionV2, ()>,
     // Declared last: dropped after the ports.
     _node: Node<ipc::Service>,
 }
@@ -93,7 +92,6 @@ impl LoopPorts {
         Ok(Self {
             state: publisher(&node, names.arm_state(), services::ARM_STATE_QOS)?,
             status: publisher(&node, names.arm_status(), services::ARM_STATUS_QOS)?,
-            trajectories: subscriber(&node, names.arm_trajectory(), services::ARM_TRAJECTORY_QOS)?,
             commands: subscriber(&node, names.arm_command(), services::ARM_COMMAND_QOS)?,
             gripper_actions: subscriber(
                 &node,
@@ -104,18 +102,13 @@ impl LoopPorts {
         })
     }
 
-    /// Plans received, up to the capacity of `into`.
-    pub fn take_trajectories(&self, into: &mut [TrajectoryV1]) -> usize {
-        drain(&self.trajectories, into)
-    }
-
     /// Commands received, up to the capacity of `into`.
-    pub fn take_commands(&self, into: &mut [ArmCommandV1]) -> usize {
+    pub fn take_commands(&self, into: &mut [ArmCommandV2]) -> usize {
         drain(&self.commands, into)
     }
 
     /// Gripper actions received, up to the capacity of `into`.
-    pub fn take_gripper_actions(&self, into: &mut [GripperActionV1]) -> usize {
+    pub fn take_gripper_actions(&self, into: &mut [GripperActionV2]) -> usize {
         drain(&self.gripper_actions, into)
     }
 
@@ -125,7 +118,7 @@ impl LoopPorts {
     }
 
     /// Publishes the status; `false` if it could not be sent.
-    pub fn publish_status(&self, status: &ArmStatusV1) -> bool {
+    pub fn publish_status(&self, status: &ArmStatusV2) -> bool {
         send(&self.status, *status)
     }
 }

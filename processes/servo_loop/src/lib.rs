@@ -10,6 +10,7 @@
 #![cfg_attr(test, allow(clippy::unwrap_used, clippy::expect_used))]
 
 pub mod bus_port;
+pub mod checker;
 pub mod cli;
 pub mod core;
 pub mod gripper;

@@ -15,11 +15,12 @@ use anyhow::Context;
 use rt_config::timer::{PeriodicTimer, monotonic_ns};
 use rt_config::{CellConfig, PortsFile};
 use shared_types::services::ServiceNames;
-use shared_types::{ArmCommandV1, ArmMode, ArmStatusV1, GripperActionV1, TrajectoryV1, faults};
+use shared_types::{ArmCommandV2, ArmMode, ArmStatusV2, GripperActionV2, faults};
 
 use crate::bus_port::{BusPort, Expected};
+use crate::checker::CheckerThread;
 use crate::cli::Args;
-use crate::core::{BusRx, Core, CoreConfig, CoreOptions, GripperEvent, Inputs, READ_LEN};
+use crate::core::{BusRx, Core, CoreConfig, CoreOptions, GripperEvent, Inputs, READ_LEN, Verdict};
 use crate::gripper::{Gripper, GripperSettings};
 use crate::ipc::{LoopPorts, MAX_PER_CYCLE};
 use crate::signals;
@@ -29,6 +30,9 @@ const REOPEN_INTERVAL_NS: u64 = 100_000_000;
 /// Time kept free at the end of each cycle to hand the reply to the core and publish, ns: the
 /// reply wait never runs into it, so a late status is a timeout, not an overrun.
 const CYCLE_GUARD_NS: u64 = 100_000;
+/// The longest a stop on SIGTERM may take before the process exits regardless, ns (a smooth
+/// stop from full speed takes 150 ms at the pump-on bound).
+const STOP_TIMEOUT_NS: u64 = 2_000_000_000;
 
 /// Why the process stopped with an error.
 #[derive(Debug, thiserror::Error)]
@@ -98,6 +102,7 @@ pub fn run(args: &Args) -> Result<(), RunError> {
     };
     let cfg = CoreConfig::from_cell(&cell, &options).map_err(|e| RunError::Config(e.into()))?;
     let names = ServiceNames::new(&args.namespace).map_err(|e| RunError::Config(e.into()))?;
+    let limits = cfg.limits.clone();
     let core = Core::new(cfg).map_err(|e| RunError::Config(e.into()))?;
     tracing::info!(
         config = %cell.path().display(),
@@ -110,6 +115,8 @@ pub fn run(args: &Args) -> Result<(), RunError> {
     let gripper = Gripper::spawn(GripperSettings::from_config(cell.gripper()))
         .context("cannot start the gripper thread")
         .map_err(RunError::Runtime)?;
+    // The checker too: its thread keeps the normal policy.
+    let checker = CheckerThread::spawn(&names, limits).map_err(RunError::Runtime)?;
     let ports = LoopPorts::create(&names).map_err(|e| RunError::Runtime(anyhow::anyhow!("{e}")))?;
     if args.no_realtime {
         tracing::info!("realtime: not applied (--no-realtime)");
@@ -125,7 +132,7 @@ pub fn run(args: &Args) -> Result<(), RunError> {
         cell.bus().baud,
         cell.bus().status_timeout_us,
     );
-    let mut shell = Shell::new(core, bus, gripper, ports);
+    let mut shell = Shell::new(core, bus, gripper, ports, checker);
     shell
         .run(cell.realtime().period_ns())
         .map_err(RunError::Runtime)
@@ -133,9 +140,9 @@ pub fn run(args: &Args) -> Result<(), RunError> {
 
 /// Buffers for the samples of one cycle, allocated once.
 struct Received {
-    trajectories: Box<[TrajectoryV1; MAX_PER_CYCLE]>,
-    commands: [ArmCommandV1; MAX_PER_CYCLE],
-    gripper_actions: [GripperActionV1; MAX_PER_CYCLE],
+    verdicts: Box<[Verdict; MAX_PER_CYCLE]>,
+    commands: [ArmCommandV2; MAX_PER_CYCLE],
+    gripper_actions: [GripperActionV2; MAX_PER_CYCLE],
     gripper_events: [GripperEvent; MAX_PER_CYCLE],
 }
 
@@ -144,43 +151,72 @@ struct Shell {
     bus: BusPort,
     gripper: Gripper,
     ports: LoopPorts,
+    checker: CheckerThread,
     received: Received,
     last_open_attempt_ns: Option<u64>,
     pending_gripper: Option<bool>,
     overruns: u64,
-    reported: ArmStatusV1,
-    last_status: ArmStatusV1,
+    reported: ArmStatusV2,
+    last_status: ArmStatusV2,
     ready_logged: bool,
 }
 
 impl Shell {
-    fn new(core: Core, bus: BusPort, gripper: Gripper, ports: LoopPorts) -> Self {
+    fn new(
+        core: Core,
+        bus: BusPort,
+        gripper: Gripper,
+        ports: LoopPorts,
+        checker: CheckerThread,
+    ) -> Self {
+        let idle = Verdict::Refused {
+            plan_id: 0,
+            commander_id: 0,
+            rejection: crate::core::Rejection {
+                code: shared_types::RejectCode::None,
+                text: crate::core::Text::default(),
+            },
+        };
         Self {
             core,
             bus,
             gripper,
             ports,
+            checker,
             received: Received {
-                trajectories: Box::new([TrajectoryV1::default(); MAX_PER_CYCLE]),
-                commands: [ArmCommandV1::default(); MAX_PER_CYCLE],
-                gripper_actions: [GripperActionV1::default(); MAX_PER_CYCLE],
+                verdicts: Box::new([idle; MAX_PER_CYCLE]),
+                commands: [ArmCommandV2::default(); MAX_PER_CYCLE],
+                gripper_actions: [GripperActionV2::default(); MAX_PER_CYCLE],
                 gripper_events: [GripperEvent::Silent; MAX_PER_CYCLE],
             },
             last_open_attempt_ns: None,
             pending_gripper: None,
             overruns: 0,
-            reported: ArmStatusV1 {
+            reported: ArmStatusV2 {
                 mode: u8::MAX,
-                ..ArmStatusV1::default()
+                ..ArmStatusV2::default()
             },
-            last_status: ArmStatusV1::default(),
+            last_status: ArmStatusV2::default(),
             ready_logged: false,
         }
     }
 
     fn run(&mut self, period_ns: u64) -> anyhow::Result<()> {
         let mut timer = PeriodicTimer::new(period_ns).context("the loop timer")?;
-        while !signals::stop_requested() {
+        let mut stop_deadline_ns = None;
+        loop {
+            if signals::stop_requested() && stop_deadline_ns.is_none() {
+                // SIGTERM or SIGINT: bring a plan in progress to a smooth stop along its path
+                // and exit once the arm holds, torque on and the pump as it is.
+                self.core.request_stop();
+                stop_deadline_ns = Some(monotonic_ns().saturating_add(STOP_TIMEOUT_NS));
+                tracing::info!("stop requested: holding the arm where it comes to rest");
+            }
+            if let Some(deadline_ns) = stop_deadline_ns
+                && (self.core.plan().is_none() || monotonic_ns() >= deadline_ns)
+            {
+                break;
+            }
             let tick = timer.wait();
             self.overruns += tick.missed;
             self.keep_bus_open(tick.woke_ns);
@@ -212,7 +248,7 @@ impl Shell {
         })
     }
 
-    fn core_status(&self) -> ArmStatusV1 {
+    fn core_status(&self) -> ArmStatusV2 {
         self.last_status
     }
 
@@ -242,7 +278,14 @@ impl Shell {
 
     fn cycle(&mut self, now_ns: u64, woke_ns: u64, lateness_ns: u64, latest_ns: u64) {
         let r = &mut self.received;
-        let n_plans = self.ports.take_trajectories(&mut r.trajectories[..]);
+        let mut n_plans = 0;
+        while n_plans < MAX_PER_CYCLE {
+            let Some(verdict) = self.checker.try_verdict() else {
+                break;
+            };
+            r.verdicts[n_plans] = verdict;
+            n_plans += 1;
+        }
         let n_commands = self.ports.take_commands(&mut r.commands);
         let n_actions = self.ports.take_gripper_actions(&mut r.gripper_actions);
         let mut n_events = 0;
@@ -260,7 +303,8 @@ impl Shell {
         };
         let inputs = Inputs {
             bus,
-            trajectories: &r.trajectories[..n_plans],
+            trajectories: &[],
+            verdicts: &r.verdicts[..n_plans],
             commands: &r.commands[..n_commands],
             gripper_actions: &r.gripper_actions[..n_actions],
             gripper_events: &r.gripper_events[..n_events],
@@ -296,7 +340,7 @@ impl Shell {
 
     /// Logs what changed since the last status: mode, faults, plans. Runs at ~10 Hz and only
     /// writes a line when something changed.
-    fn log_changes(&mut self, status: &ArmStatusV1) {
+    fn log_changes(&mut self, status: &ArmStatusV2) {
         let before = self.reported;
         self.reported = *status;
         if status.mode != before.mode || status.faults != before.faults {
@@ -319,6 +363,24 @@ impl Shell {
                 "plan refused: {}",
                 status.last_reject_text().unwrap_or("")
             );
+        }
+        if status.rejected_commands != before.rejected_commands {
+            tracing::warn!(
+                "command refused: {}",
+                status.last_command_reject_text().unwrap_or("")
+            );
+        }
+        if status.lease_holder_id != before.lease_holder_id {
+            if status.lease_holder_id == 0 {
+                tracing::info!("lease: nobody holds the arm");
+            } else {
+                tracing::info!(
+                    holder = status.lease_holder_name().unwrap_or("?"),
+                    id = format_args!("{:#x}", status.lease_holder_id),
+                    "lease: the arm is held by {}",
+                    status.lease_holder_name().unwrap_or("?")
+                );
+            }
         }
         if status.accepted_plans != before.accepted_plans {
             tracing::info!(plan_id = status.active_plan_id, "plan accepted");

@@ -8,7 +8,7 @@ use std::sync::atomic::{AtomicU64, Ordering};
 
 use dynamixel::proto1::{Status, StatusErrors};
 use servo_loop::core::{BusRx, Core, CoreConfig, CoreOptions, Inputs};
-use shared_types::{ArmCommandKind, ArmCommandV1, ArmMode, KnotV1, TrajectoryV1};
+use shared_types::{ArmCommandKind, ArmCommandV2, ArmMode, KnotV1, TrajectoryV2};
 
 struct Counting;
 
@@ -63,10 +63,12 @@ fn step_never_allocates() {
             .to_vec()
         })
         .collect();
-    let mut plan = TrajectoryV1 {
+    let me = (7, "test");
+    let mut plan = TrajectoryV2 {
         plan_id: 1,
+        commander_id: me.0,
         scaling: 1,
-        ..TrajectoryV1::default()
+        ..TrajectoryV2::default()
     };
     for (i, q) in [0.0, 0.3, 0.1, -0.2].iter().enumerate() {
         plan.push_knot(KnotV1::new(i as u64 * 500 * MS, [*q; 6], i % 2 == 1))
@@ -75,8 +77,9 @@ fn step_never_allocates() {
     let mut bad = plan;
     bad.plan_id = 2;
     bad.knots[1].q_rad[0] = 9.0;
-    let estop = [ArmCommandV1::new(1, 0, ArmCommandKind::Estop)];
-    let resume = [ArmCommandV1::new(2, 0, ArmCommandKind::Resume)];
+    let lease = [ArmCommandV2::new(1, 0, me, ArmCommandKind::TakeLease).with_lease_ms(10_000)];
+    let estop = [ArmCommandV2::new(2, 0, (9, "other"), ArmCommandKind::Estop)];
+    let resume = [ArmCommandV2::new(3, 0, me, ArmCommandKind::Resume)];
 
     let before = ALLOCATIONS.load(Ordering::Relaxed);
     let mut pending: Option<usize> = None;
@@ -86,12 +89,13 @@ fn step_never_allocates() {
         let rx: &[u8] = pending.map_or(&[], |j| &replies[j]);
         plan.stamp_ns = now_ns;
         bad.stamp_ns = now_ns;
-        let trajectories: &[TrajectoryV1] = match cycle {
+        let trajectories: &[TrajectoryV2] = match cycle {
             100 => core::slice::from_ref(&plan),
             200 => core::slice::from_ref(&bad),
             _ => &[],
         };
-        let commands: &[ArmCommandV1] = match cycle {
+        let commands: &[ArmCommandV2] = match cycle {
+            50 => &lease,
             2_500 => &estop,
             2_600 => &resume,
             _ => &[],

@@ -10,7 +10,8 @@ use rt_config::CellConfig;
 use rt_config::timer::monotonic_ns;
 use shared_types::services::{self, Qos, ServiceNames};
 use shared_types::{
-    ArmStateV1, ArmStatusV1, BlockDetectionsV1, TaskStatusV1, TaskStep, TrajectoryV1,
+    ArmCommandKind, ArmCommandV2, ArmStateV1, ArmStatusV2, BlockDetectionsV1, Commander,
+    TaskStatusV1, TaskStep, TrajectoryV2,
 };
 
 use crate::cli::Args;
@@ -114,11 +115,16 @@ pub fn run(args: &Args) -> Result<(), RunError> {
     }
     let state_sub = subscriber::<ArmStateV1>(&node, names.arm_state(), services::ARM_STATE_QOS)?;
     let status_sub =
-        subscriber::<ArmStatusV1>(&node, names.arm_status(), services::ARM_STATUS_QOS)?;
+        subscriber::<ArmStatusV2>(&node, names.arm_status(), services::ARM_STATUS_QOS)?;
     let blocks_sub =
         subscriber::<BlockDetectionsV1>(&node, names.vision_blocks(), services::VISION_BLOCKS_QOS)?;
     let trajectory_pub =
-        publisher::<TrajectoryV1>(&node, names.arm_trajectory(), services::ARM_TRAJECTORY_QOS)?;
+        publisher::<TrajectoryV2>(&node, names.arm_trajectory(), services::ARM_TRAJECTORY_QOS)?;
+    let command_pub =
+        publisher::<ArmCommandV2>(&node, names.arm_command(), services::ARM_COMMAND_QOS)?;
+    // The planner moves the arm only while it holds the lease; it claims it at once and every
+    // quarter lease after (taken as soon as a dead planner's lease lapses).
+    let mut commander = Commander::for_this_process("task_planner", 1);
     let status_pub =
         publisher::<TaskStatusV1>(&node, names.task_status(), services::TASK_STATUS_QOS)?;
     tracing::info!(
@@ -133,15 +139,28 @@ pub fn run(args: &Args) -> Result<(), RunError> {
     let mut status = None;
     let mut blocks = None;
     let mut plan_seq = 0u64;
+    let mut lease_wait_logged = false;
     let mut last_status_ns = 0u64;
     while node.wait(CYCLE).is_ok() {
         newest(&state_sub, &mut state);
         newest(&status_sub, &mut status);
         newest(&blocks_sub, &mut blocks);
         let now_ns = monotonic_ns();
+        if let Some(claim) = commander.claim_due(now_ns) {
+            send(&command_pub, claim, names.arm_command())?;
+        }
+        // Without the lease the arm is not ours: the planner waits as for an absent arm.
+        let holds = status.as_ref().is_some_and(|s| commander.holds(s));
+        if !holds && status.is_some() && !lease_wait_logged {
+            lease_wait_logged = true;
+            let holder = status
+                .as_ref()
+                .map_or("", |s| s.lease_holder_name().unwrap_or("?"));
+            tracing::info!("waiting for the lease on the arm (held by {holder:?})");
+        }
         let inputs = Inputs {
-            arm_state: state.as_ref(),
-            arm_status: status.as_ref(),
+            arm_state: state.as_ref().filter(|_| holds),
+            arm_status: status.as_ref().filter(|_| holds),
             detections: blocks.as_ref(),
         };
         let out = planner.step(now_ns, &inputs);
@@ -158,10 +177,10 @@ pub fn run(args: &Args) -> Result<(), RunError> {
             let mut sample = trajectory_pub
                 .loan_uninit()
                 .map_err(|e| ipc("loan on", names.arm_trajectory(), e))?
-                .write_payload(TrajectoryV1::default());
+                .write_payload(TrajectoryV2::default());
             sample
                 .payload_mut()
-                .write_plan(plan_seq, now_ns, plan.plan_id, &plan.plan)
+                .write_plan(plan_seq, now_ns, (commander.id(), plan.plan_id), &plan.plan)
                 .map_err(|e| RunError::Ipc(format!("plan {}: {e}", plan.plan_id)))?;
             sample
                 .send()
@@ -179,6 +198,8 @@ pub fn run(args: &Args) -> Result<(), RunError> {
             }
         }
         if planner.finished() {
+            let release = commander.command(now_ns, ArmCommandKind::ReleaseLease);
+            send(&command_pub, release, names.arm_command())?;
             write_summary(args, &planner, now_ns);
             let message = out.status.message().unwrap_or("").to_owned();
             return match planner.task_step() {
@@ -190,6 +211,20 @@ pub fn run(args: &Args) -> Result<(), RunError> {
     tracing::info!("stopped by signal");
     write_summary(args, &planner, monotonic_ns());
     Ok(())
+}
+
+/// Sends one small sample on `port`.
+fn send<T: ZeroCopySend + Debug + 'static>(
+    port: &Publisher<ipc::Service, T, ()>,
+    value: T,
+    name: &ServiceName,
+) -> Result<(), RunError> {
+    port.loan_uninit()
+        .map_err(|e| ipc("loan on", name, e))?
+        .write_payload(value)
+        .send()
+        .map(drop)
+        .map_err(|e| ipc("send on", name, e))
 }
 
 /// Writes the planner's account to `--summary` (through a temporary file, so a reader never sees

@@ -12,7 +12,7 @@ use kinematics::{Joints, grasp, ik};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rt_config::CellConfig;
-use shared_types::{ArmMode, ArmStateV1, ArmStatusV1, BlockDetectionsV1, RejectCode, TaskStep};
+use shared_types::{ArmMode, ArmStateV1, ArmStatusV2, BlockDetectionsV1, RejectCode, TaskStep};
 use task_planner::{Inputs, PlanOut, Planner, PlannerConfig, Task, Tuning};
 use world::{Scene, SceneOptions, World, WorldConfig};
 
@@ -87,7 +87,7 @@ fn run(seed: u64, task: Task, pre_stacked: bool, max_s: f64) -> Outcome {
     let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x5eed);
     let mut q: Joints = wcfg.start_joints_rad;
     let mut active: Option<Active> = None;
-    let mut status = ArmStatusV1::default();
+    let mut status = ArmStatusV2::default();
     let mut pump = false;
     let mut pump_off_ns = 0;
     let mut queued: Vec<BlockDetectionsV1> = Vec::new();

@@ -15,7 +15,7 @@ use rt_config::timer::monotonic_ns;
 use rt_config::{RealtimeConfig, SchedPolicy};
 use serde::Serialize;
 use shared_types::services::{ARM_STATE_QOS, ARM_STATUS_QOS, ServiceNames};
-use shared_types::{ArmStateV1, ArmStatusV1};
+use shared_types::{ArmStateV1, ArmStatusV2};
 
 use crate::{ProbeError, signals};
 use track::StateTracker;
@@ -41,7 +41,7 @@ pub struct StatusCounters {
 }
 
 impl StatusCounters {
-    fn between(first: &ArmStatusV1, last: &ArmStatusV1) -> Self {
+    fn between(first: &ArmStatusV2, last: &ArmStatusV2) -> Self {
         Self {
             overruns_start: first.overruns,
             overruns_end: last.overruns,
@@ -114,7 +114,7 @@ pub fn measure(
     let status_service = ARM_STATUS_QOS
         .apply(
             node.service_builder(names.arm_status())
-                .publish_subscribe::<ArmStatusV1>(),
+                .publish_subscribe::<ArmStatusV2>(),
         )
         .open_or_create()
         .map_err(ProbeError::ipc(format!("opening {}", names.arm_status())))?;
@@ -139,9 +139,9 @@ pub fn measure(
         elapsed_ns: 0,
         warnings,
     };
-    let mut first_status: Option<ArmStatusV1> = None;
-    let mut last_status: Option<ArmStatusV1> = None;
-    let mut drain_status = |first: &mut Option<ArmStatusV1>| -> Result<(), ProbeError> {
+    let mut first_status: Option<ArmStatusV2> = None;
+    let mut last_status: Option<ArmStatusV2> = None;
+    let mut drain_status = |first: &mut Option<ArmStatusV2>| -> Result<(), ProbeError> {
         while let Some(s) = status
             .receive()
             .map_err(ProbeError::ipc("receiving arm/status"))?

@@ -1,6 +1,7 @@
 //! The core's configuration, taken from the cell.
 
 use dynamixel::model::Model;
+use kinematics::solids::ArmSolids;
 use rt_config::{CellConfig, ServoModel};
 use trajectory::{Joints, Lookahead};
 
@@ -16,6 +17,8 @@ pub struct CoreOptions {
     pub max_plan_age_ns: u64,
     /// Period of the status sample when nothing changes, ns.
     pub status_period_ns: u64,
+    /// How far in the future a plan's stamp may lie, ns.
+    pub max_plan_lead_ns: u64,
 }
 
 impl Default for CoreOptions {
@@ -23,9 +26,22 @@ impl Default for CoreOptions {
         Self {
             max_plan_age_ns: 1_000_000_000,
             status_period_ns: 100_000_000,
+            // Every process of the set stamps with one CLOCK_MONOTONIC: a stamp can only lead
+            // the check by the time between taking it and the checker's own reading. 20 ms also
+            // covers a lockstep harness that stamps at the start of its step.
+            max_plan_lead_ns: 20_000_000,
         }
     }
 }
+
+/// The path is sampled so that no joint moves more than this between two samples, rad: 1.6 mm
+/// at the cup 330 mm out, which the clearance checks may miss between samples.
+pub const SAMPLE_STEP_RAD: f64 = 0.005;
+/// The gap the solids must keep from the board, the base and each other, mm (0: no contact).
+pub const CLEARANCE_MM: f64 = 0.0;
+/// Where the cup's rigid body ends behind its face, mm: the virtual cell's lip
+/// (`world::GripperModel::lip_mm`).
+pub const LIP_MM: f64 = 2.0;
 
 /// The core's configuration could not be built from the cell.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
@@ -63,6 +79,9 @@ pub struct CoreConfig {
     pub return_delay_units: u8,
     /// Period of the status sample when nothing changes, ns.
     pub status_period_ns: u64,
+    /// A smooth stop's acceleration bound while the pump is on, rad/s² (the planner's bound for
+    /// a held block, so a stop does not peel it); with the cup empty it is the plans' bound.
+    pub stop_accel_pump_on_rad_s2: f64,
 }
 
 impl CoreConfig {
@@ -88,6 +107,8 @@ impl CoreConfig {
         let limits = cell.joint_limits();
         let lookahead = *cell.lookahead();
         let period_ns = cell.realtime().period_ns();
+        let period_s = period_ns as f64 / 1e9;
+        let motion = cell.motion();
         Ok(Self {
             period_ns,
             servo_ids: cell.servo_ids(),
@@ -96,15 +117,26 @@ impl CoreConfig {
                 min_rad: limits.map(|l| l.min_rad),
                 max_rad: limits.map(|l| l.max_rad),
                 speed: *cell.speed_limits(),
+                max_accel_rad_s2: motion.max_accel_empty_rad_s2,
                 max_age_ns: options.max_plan_age_ns,
+                max_lead_ns: options.max_plan_lead_ns,
                 // The follower's setpoint runs one lookahead ahead; at least one cycle.
-                start_window_s: lookahead.lookahead_s().max(period_ns as f64 / 1e9),
+                start_window_s: lookahead.lookahead_s().max(period_s),
+                // What the acceleration bound changes in one cycle: a plan takes over at the
+                // velocity the arm is commanded, to that.
+                junction_rad_s: [motion.max_accel_empty_rad_s2 * period_s; JOINTS],
+                sample_step_rad: SAMPLE_STEP_RAD,
+                clearance_mm: CLEARANCE_MM,
+                arm: cell.arm().clone(),
+                solids: ArmSolids::default(),
+                lip_mm: LIP_MM,
             },
             lookahead,
             hold_speed_rad_s: *lookahead.min_speed_rad_s(),
             silent_turns_to_fault: bus.silent_turns_to_fault,
             return_delay_units,
             status_period_ns: options.status_period_ns,
+            stop_accel_pump_on_rad_s2: motion.max_accel_rad_s2,
         })
     }
 }

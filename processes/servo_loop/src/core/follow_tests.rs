@@ -4,7 +4,7 @@
 #![allow(clippy::needless_range_loop)] // per-joint index loops read best in these checks
 
 use proptest::prelude::*;
-use shared_types::{ArmMode, RejectCode, TrajectoryV1};
+use shared_types::{ArmMode, RejectCode, TrajectoryV2};
 use trajectory::{Knot, Plan, TimeScaling};
 
 use super::tests::{Rig, plan_at};
@@ -12,7 +12,7 @@ use super::*;
 
 const MS: u64 = 1_000_000;
 
-fn rejected(rig: &mut Rig, plan: TrajectoryV1) -> (RejectCode, String) {
+fn rejected(rig: &mut Rig, plan: TrajectoryV2) -> (RejectCode, String) {
     let before = rig.core.status.rejected_plans;
     let out = rig.step_with(&[plan], &[], &[]);
     assert_eq!(out.status.rejected_plans, before + 1, "not rejected");
@@ -83,7 +83,7 @@ fn every_rejection_reason_is_reported_with_its_text() {
     assert!(text.contains("knot 1 joint 1"), "{text}");
 
     // The configured limit of the base, and the window the arm may take to reach a first knot.
-    let limits = rig.core.config().limits;
+    let limits = rig.core.config().limits.clone();
     let max_rad_s = limits.speed.max_rad_s[0];
     // A cubic peaks at 1.5 times its mean speed: 0.3 * limit rad in 200 ms peaks at 2.25 times
     // the limit.
@@ -244,10 +244,24 @@ fn pump_flags_fire_at_their_knots_and_actions_outside_plans() {
         }
     }
     assert_eq!(fired, [(400, true), (1_100, false)]);
-    let action = shared_types::GripperActionV1 {
+    // From anyone but the lease holder a pump action is refused.
+    let mut action = shared_types::GripperActionV2 {
         pump_on: 1,
+        commander_id: 99,
         ..Default::default()
     };
+    let out = rig.step_with(&[], &[], &[action]);
+    assert_eq!(out.gripper_request, None);
+    assert_eq!(out.status.rejected_commands, 1);
+    assert!(
+        out.status
+            .last_command_reject_text()
+            .unwrap()
+            .contains("pump action: the arm is held by test (0x7)"),
+        "{:?}",
+        out.status.last_command_reject_text()
+    );
+    action.commander_id = super::tests::ME.0;
     let out = rig.step_with(&[], &[], &[action]);
     assert_eq!(out.gripper_request, Some(true));
     assert_eq!(out.state.pump_on, 1);
@@ -292,7 +306,7 @@ proptest! {
             .map(|q| trajectory::Waypoint { q_rad: *q, pump_on: false })
             .collect();
         let plan = Plan::through(&start, &waypoints, &limits, &Default::default()).unwrap();
-        let mut wire = TrajectoryV1 { plan_id: 1, stamp_ns: rig.now_ns, scaling: 1, ..Default::default() };
+        let mut wire = TrajectoryV2 { plan_id: 1, commander_id: super::tests::ME.0, stamp_ns: rig.now_ns, scaling: 1, ..Default::default() };
         for k in plan.knots() {
             wire.push_knot(shared_types::KnotV1::new((k.t_s * 1e9).round() as u64, k.q_rad, k.pump_on)).unwrap();
         }

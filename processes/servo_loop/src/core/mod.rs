@@ -7,12 +7,16 @@
 
 mod bus;
 mod config;
+mod lease;
 mod modes;
 mod plan_check;
+mod stop;
 mod units;
 
 #[cfg(test)]
 mod follow_tests;
+#[cfg(test)]
+mod guard_tests;
 #[cfg(test)]
 mod sim;
 #[cfg(test)]
@@ -23,12 +27,14 @@ pub use bus::{
     TX_CAPACITY,
 };
 pub use config::{CoreConfig, CoreConfigError, CoreOptions};
-pub use plan_check::{PlanLimits, Rejection, Text, check as check_plan};
+pub use lease::{LEASE_MAX_MS, LEASE_MIN_MS, Lease};
+pub use modes::SAFE_SPEED_RAD_S;
+pub use plan_check::{CheckedPlan, PlanChecker, PlanLimits, Rejection, Text, Verdict};
 pub use units::JointMap;
 
 use dynamixel::proto1::StatusErrors;
 use shared_types::{
-    ArmCommandV1, ArmMode, ArmStateV1, ArmStatusV1, GripperActionV1, MAX_KNOTS, TrajectoryV1,
+    ArmCommandV2, ArmMode, ArmStateV1, ArmStatusV2, GripperActionV2, MAX_KNOTS, TrajectoryV2,
     faults, pump_confirmed_code,
 };
 use trajectory::{Joints, Knot, Plan, TimeScaling};
@@ -60,12 +66,15 @@ pub enum BusRx<'a> {
 pub struct Inputs<'a> {
     /// The bus.
     pub bus: BusRx<'a>,
-    /// Plans received since the last step, oldest first (the newest valid one wins).
-    pub trajectories: &'a [TrajectoryV1],
+    /// Plans received since the last step, oldest first (the newest valid one wins), checked
+    /// in this step (lockstep; the process checks on its own thread and passes `verdicts`).
+    pub trajectories: &'a [TrajectoryV2],
+    /// Plans already judged by a [`PlanChecker`], oldest first.
+    pub verdicts: &'a [Verdict],
     /// Operator commands received, oldest first.
-    pub commands: &'a [ArmCommandV1],
+    pub commands: &'a [ArmCommandV2],
     /// Pump switching outside a plan, oldest first.
-    pub gripper_actions: &'a [GripperActionV1],
+    pub gripper_actions: &'a [GripperActionV2],
     /// The gripper driver's reports, oldest first.
     pub gripper_events: &'a [GripperEvent],
     /// How late this cycle woke after its deadline, ns (0 on a virtual clock).
@@ -80,6 +89,7 @@ impl<'a> Inputs<'a> {
         Self {
             bus,
             trajectories: &[],
+            verdicts: &[],
             commands: &[],
             gripper_actions: &[],
             gripper_events: &[],
@@ -104,7 +114,7 @@ pub struct Outputs {
     /// The arm state to publish (the shell fills in `cycle_duration_ns`).
     pub state: ArmStateV1,
     /// The status sample.
-    pub status: ArmStatusV1,
+    pub status: ArmStatusV2,
     /// Whether to publish `status` this step (period elapsed, or something changed).
     pub publish_status: bool,
 }
@@ -140,6 +150,12 @@ pub struct Core {
     plan_active: bool,
     plan_id: u64,
     plan_start_ns: u64,
+    checker: PlanChecker,
+    lease: Option<Lease>,
+    plan_ids: lease::PlanIds,
+    stop: Option<stop::Stopping>,
+    gripper_hold: bool,
+    last_step_ns: u64,
     have_reading: [bool; JOINTS],
     position_rad: Joints,
     speed_rad_s: Joints,
@@ -157,7 +173,7 @@ pub struct Core {
     pump_requested: Option<bool>,
     pump_confirmed: Option<bool>,
     gripper_silent: bool,
-    status: ArmStatusV1,
+    status: ArmStatusV2,
     state_seq: u64,
     last_status_ns: Option<u64>,
     last_reported: (u8, u32, u64, u64, u64),
@@ -187,6 +203,7 @@ impl Core {
         // Not `plan.clone()`: a clone only reserves the knots it holds.
         let candidate = Plan::with_capacity(&rest, TimeScaling::Cubic, MAX_KNOTS)?;
         let bus = BusSchedule::new(cfg.servo_ids, cfg.joints, cfg.silent_turns_to_fault);
+        let checker = PlanChecker::new(cfg.limits.clone())?;
         Ok(Self {
             cfg,
             bus,
@@ -195,6 +212,12 @@ impl Core {
             plan_active: false,
             plan_id: 0,
             plan_start_ns: 0,
+            checker,
+            lease: None,
+            plan_ids: lease::PlanIds::default(),
+            stop: None,
+            gripper_hold: false,
+            last_step_ns: 0,
             have_reading: [false; JOINTS],
             position_rad: [0.0; JOINTS],
             speed_rad_s: [0.0; JOINTS],
@@ -212,7 +235,7 @@ impl Core {
             pump_requested: None,
             pump_confirmed: None,
             gripper_silent: false,
-            status: ArmStatusV1::default(),
+            status: ArmStatusV2::default(),
             state_seq: 0,
             last_status_ns: None,
             last_reported: (u8::MAX, 0, 0, 0, 0),
@@ -223,7 +246,7 @@ impl Core {
                 reply_len: 0,
                 gripper_request: None,
                 state: ArmStateV1::default(),
-                status: ArmStatusV1::default(),
+                status: ArmStatusV2::default(),
                 publish_status: false,
             },
         })
@@ -244,6 +267,22 @@ impl Core {
         self.plan_active.then_some(&self.plan)
     }
 
+    /// Who holds the lease on the arm, if anyone.
+    pub fn lease(&self) -> Option<&Lease> {
+        self.lease.as_ref()
+    }
+
+    /// Whether a smooth stop is in progress.
+    pub fn stopping(&self) -> bool {
+        self.stop.is_some()
+    }
+
+    /// Brings a plan in progress to a smooth stop along its path (the process's own stop, on
+    /// SIGTERM: the arm holds where it comes to rest, torque on).
+    pub fn request_stop(&mut self) {
+        self.start_stop();
+    }
+
     /// The latest status error flags of each servo.
     pub fn servo_errors(&self) -> &[StatusErrors; JOINTS] {
         &self.errors
@@ -259,7 +298,7 @@ impl Core {
             ArmMode::Estopped
         } else if !self.torque_on {
             ArmMode::TorqueOff
-        } else if self.fault_hold {
+        } else if self.fault_hold || self.gripper_hold {
             ArmMode::Faulted
         } else if self.plan_active {
             ArmMode::Following
@@ -300,22 +339,25 @@ impl Core {
     /// One cycle at `now_ns`: take the inputs, decide, and return what to write and publish.
     pub fn step(&mut self, now_ns: u64, inputs: &Inputs<'_>) -> &Outputs {
         self.status.cycles += 1;
+        self.last_step_ns = now_ns;
         self.count_overruns(inputs.overruns);
         self.out.gripper_request = None;
         self.take_bus(inputs.bus);
         for event in inputs.gripper_events {
             self.take_gripper_event(*event);
         }
+        self.expire_lease(now_ns);
         for command in inputs.commands {
-            self.take_command(command);
+            self.take_command(now_ns, command);
+        }
+        for verdict in inputs.verdicts {
+            self.take_verdict(now_ns, verdict);
         }
         for plan in inputs.trajectories {
             self.take_plan(now_ns, plan);
         }
         for action in inputs.gripper_actions {
-            if let Ok(on) = action.pump_on() {
-                self.pump_target = on;
-            }
+            self.take_gripper_action(now_ns, action);
         }
         self.finish_start();
         let (goal_rad, speed_rad_s) = self.command(now_ns);
@@ -398,6 +440,12 @@ impl Core {
             GripperEvent::Silent => {
                 self.gripper_silent = true;
                 self.pump_confirmed = None;
+                // A block may hang on the cup with nobody switching the pump: stop along the
+                // path and hold until the board answers again and the holder resumes.
+                if self.pump_target && !self.gripper_hold {
+                    self.gripper_hold = true;
+                    self.start_stop();
+                }
             }
         }
     }
@@ -415,12 +463,16 @@ impl Core {
     fn drop_plan(&mut self) {
         self.plan_active = false;
         self.plan_id = 0;
+        self.stop = None;
     }
 
     /// This cycle's goal and moving speed per joint, following the plan or holding.
     fn command(&mut self, now_ns: u64) -> (Joints, Joints) {
         if !self.plan_active {
             return (self.hold_rad, self.hold_speed_rad_s());
+        }
+        if let Some(stop) = self.stop {
+            return self.command_stopping(now_ns, stop);
         }
         let t_s = now_ns.saturating_sub(self.plan_start_ns) as f64 / 1e9;
         let command = self
@@ -508,6 +560,7 @@ impl Core {
         let commanding = self.bus_up && !self.starting && self.torque_on && !self.estopped;
         let mode = self.mode().code();
         let maps = self.cfg.joints;
+        let plan_time_ns = self.plan_time_ns(now_ns);
         let s = &mut self.out.state;
         s.seq = self.state_seq;
         s.stamp_ns = now_ns;
@@ -526,11 +579,7 @@ impl Core {
         s.wake_lateness_ns = lateness_ns;
         s.cycle_duration_ns = 0;
         s.plan_id = self.plan_id;
-        s.plan_time_ns = if self.plan_active {
-            now_ns.saturating_sub(self.plan_start_ns)
-        } else {
-            0
-        };
+        s.plan_time_ns = if self.plan_active { plan_time_ns } else { 0 };
         s.pump_on = u8::from(self.pump_target);
         s.pump_confirmed = pump_confirmed_code(self.pump_confirmed);
         s.mode = mode;
@@ -544,12 +593,24 @@ impl Core {
         self.status.mode = mode;
         self.status.faults = faults;
         self.status.active_plan_id = self.plan_id;
+        match &self.lease {
+            Some(lease) => {
+                self.status.lease_holder_id = lease.holder_id;
+                self.status.lease_holder_name = lease.name;
+                self.status.lease_remaining_ms = lease.remaining_ms(now_ns);
+            }
+            None => {
+                self.status.lease_holder_id = 0;
+                self.status.lease_holder_name = shared_types::WireText::EMPTY;
+                self.status.lease_remaining_ms = 0;
+            }
+        }
         let reported = (
             mode,
             faults,
-            self.status.rejected_plans,
+            self.status.rejected_plans + self.status.rejected_commands,
             self.status.accepted_plans,
-            self.plan_id,
+            self.plan_id ^ self.status.lease_holder_id.rotate_left(1),
         );
         let due = self
             .last_status_ns

@@ -3,7 +3,7 @@
 use dynamixel::model::Model;
 use dynamixel::proto1::StatusErrors;
 use shared_types::{
-    ArmCommandKind, ArmCommandV1, ArmMode, GripperActionV1, KnotV1, RejectCode, TrajectoryV1,
+    ArmCommandKind, ArmCommandV2, ArmMode, GripperActionV2, KnotV1, RejectCode, TrajectoryV2,
     faults,
 };
 use trajectory::TimeScaling;
@@ -12,6 +12,9 @@ use super::sim::SimBus;
 use super::*;
 
 const MS: u64 = 1_000_000;
+
+/// The commander every test plan and command comes from (it takes the lease in `started`).
+pub(super) const ME: (u64, &str) = (7, "test");
 
 pub(super) fn cell() -> rt_config::CellConfig {
     let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../config/cell.toml");
@@ -57,9 +60,9 @@ impl Rig {
 
     pub fn step_with(
         &mut self,
-        trajectories: &[TrajectoryV1],
-        commands: &[ArmCommandV1],
-        gripper_actions: &[GripperActionV1],
+        trajectories: &[TrajectoryV2],
+        commands: &[ArmCommandV2],
+        gripper_actions: &[GripperActionV2],
     ) -> Outputs {
         let rx = std::mem::take(&mut self.reply);
         let bus = if self.bus_up {
@@ -89,7 +92,11 @@ impl Rig {
     }
 
     pub fn command(&mut self, kind: ArmCommandKind) -> Outputs {
-        self.step_with(&[], &[ArmCommandV1::new(1, self.now_ns, kind)], &[])
+        self.step_with(
+            &[],
+            &[ArmCommandV2::new(1, self.now_ns, ME, kind).with_lease_ms(10_000)],
+            &[],
+        )
     }
 
     /// Steps until the mode is `mode`, at most `max` steps.
@@ -108,6 +115,7 @@ impl Rig {
         // Torque-on sequence: goal, then torque.
         self.step();
         self.step();
+        self.command(ArmCommandKind::TakeLease);
         self
     }
 
@@ -122,13 +130,14 @@ pub(super) fn plan_at(
     id: u64,
     stamp_ns: u64,
     knots: &[(u64, [f64; JOINTS], bool)],
-) -> TrajectoryV1 {
-    let mut t = TrajectoryV1 {
+) -> TrajectoryV2 {
+    let mut t = TrajectoryV2 {
         seq: id,
         stamp_ns,
         plan_id: id,
+        commander_id: ME.0,
         scaling: TimeScaling::Cubic as u8,
-        ..TrajectoryV1::default()
+        ..TrajectoryV2::default()
     };
     for &(t_ms, q, pump) in knots {
         t.push_knot(KnotV1::new(t_ms * MS, q, pump)).unwrap();

@@ -7,7 +7,7 @@
 //! grasp, an offset block, a fallen tower or a restart mid-task are handled by the same code.
 
 use shared_types::{
-    ArmMode, ArmStateV1, ArmStatusV1, BlockColor, BlockDetectionsV1, NO_COLOR, TaskStatusV1,
+    ArmMode, ArmStateV1, ArmStatusV2, BlockColor, BlockDetectionsV1, NO_COLOR, TaskStatusV1,
     TaskStep,
 };
 use trajectory::Plan;
@@ -39,7 +39,7 @@ pub struct Inputs<'a> {
     /// The servo loop's newest `arm/state`.
     pub arm_state: Option<&'a ArmStateV1>,
     /// The servo loop's newest `arm/status`.
-    pub arm_status: Option<&'a ArmStatusV1>,
+    pub arm_status: Option<&'a ArmStatusV2>,
     /// The newest `vision/blocks` (its `frame_stamp_ns` says when the scene was seen).
     pub detections: Option<&'a BlockDetectionsV1>,
 }

@@ -9,7 +9,7 @@ use nalgebra::{Rotation3, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use shared_types::{
-    ArmMode, ArmStateV1, ArmStatusV1, BlockColor, BlockDetectionsV1, BlockV1, RejectCode,
+    ArmMode, ArmStateV1, ArmStatusV2, BlockColor, BlockDetectionsV1, BlockV1, RejectCode,
 };
 use trajectory::Plan;
 
@@ -52,7 +52,7 @@ pub struct FakeCell {
     rng: ChaCha8Rng,
     pub noise_mm: f64,
     pub state: ArmStateV1,
-    pub status: ArmStatusV1,
+    pub status: ArmStatusV2,
     pub detections: Option<BlockDetectionsV1>,
     queued: Vec<BlockDetectionsV1>,
     next_frame_ns: u64,
@@ -92,7 +92,7 @@ impl FakeCell {
             rng: ChaCha8Rng::seed_from_u64(seed),
             noise_mm: 0.8,
             state: ArmStateV1::default(),
-            status: ArmStatusV1::default(),
+            status: ArmStatusV2::default(),
             detections: None,
             queued: Vec::new(),
             next_frame_ns: 0,

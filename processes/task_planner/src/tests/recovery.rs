@@ -245,7 +245,7 @@ fn refused_plans_are_retried_then_fail() {
         mode: shared_types::ArmMode::Holding.code(),
         ..Default::default()
     };
-    let mut status = shared_types::ArmStatusV1::default();
+    let mut status = shared_types::ArmStatusV2::default();
     let mut t = 0;
     let mut refused = 0;
     for _ in 0..10 {

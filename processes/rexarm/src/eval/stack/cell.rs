@@ -20,7 +20,7 @@ use servo_loop::bus_port::Expected;
 use servo_loop::core::{
     BusRx, Core, CoreConfig, CoreOptions, GripperEvent, Inputs as CoreInputs, READ_LEN,
 };
-use shared_types::{ArmStateV1, ArmStatusV1, TrajectoryV1};
+use shared_types::{ArmCommandV2, ArmStateV1, ArmStatusV2, TrajectoryV2};
 use virtual_cell::CellSnapshot;
 use virtual_cell::arduino::VirtualArduino;
 use virtual_cell::bus::{FaultConfig, Reply, VirtualBus};
@@ -69,9 +69,10 @@ pub struct LockstepCell {
     pending_gripper: Option<bool>,
     world: WorldDriver,
     world_events: Vec<TimedEvent>,
-    trajectories: Vec<TrajectoryV1>,
+    trajectories: Vec<TrajectoryV2>,
+    commands: Vec<ArmCommandV2>,
     state: ArmStateV1,
-    status: Option<ArmStatusV1>,
+    status: Option<ArmStatusV2>,
     snapshot: CellSnapshot,
     counters: CellCounters,
 }
@@ -123,6 +124,7 @@ impl LockstepCell {
             world: driver,
             world_events: Vec::with_capacity(16),
             trajectories: Vec::with_capacity(4),
+            commands: Vec::with_capacity(4),
             state: ArmStateV1::default(),
             status: None,
             snapshot,
@@ -136,9 +138,14 @@ impl LockstepCell {
     }
 
     /// Hands a plan to the servo loop (it takes it at its next cycle, as from `arm/trajectory`).
-    pub fn send_plan(&mut self, plan: TrajectoryV1) {
+    pub fn send_plan(&mut self, plan: TrajectoryV2) {
         self.counters.plans_sent += 1;
         self.trajectories.push(plan);
+    }
+
+    /// Hands a command to the servo loop (taken at its next cycle, as from `arm/command`).
+    pub fn send_command(&mut self, command: ArmCommandV2) {
+        self.commands.push(command);
     }
 
     /// One servo cycle at `now_ns` (see the [module docs](self)).
@@ -146,7 +153,8 @@ impl LockstepCell {
         let inputs = CoreInputs {
             bus: BusRx::Up(&self.rx),
             trajectories: &self.trajectories,
-            commands: &[],
+            verdicts: &[],
+            commands: &self.commands,
             gripper_actions: &[],
             gripper_events: &self.gripper_events,
             wake_lateness_ns: 0,
@@ -154,6 +162,7 @@ impl LockstepCell {
         };
         let out = *self.core.step(now_ns, &inputs);
         self.trajectories.clear();
+        self.commands.clear();
         self.counters.cycles += 1;
         self.exchange(now_ns, out.bus_tx.as_bytes(), out.read_joint);
         if let Some(on) = out.gripper_request.or(self.pending_gripper) {
@@ -222,7 +231,7 @@ impl LockstepCell {
     }
 
     /// The newest `arm/status` published (at ~10 Hz and on change).
-    pub fn status(&self) -> Option<&ArmStatusV1> {
+    pub fn status(&self) -> Option<&ArmStatusV2> {
         self.status.as_ref()
     }
 
@@ -315,8 +324,11 @@ mod tests {
             },
         ];
         let plan = Plan::from_knots(&knots, TimeScaling::Cubic).unwrap();
-        let mut wire = TrajectoryV1::default();
-        wire.write_plan(1, t, 7, &plan).unwrap();
+        let mut commander = shared_types::Commander::new(3, "test", 5_000);
+        c.send_command(commander.claim_due(t).unwrap());
+        run(&mut c, &mut t, 1);
+        let mut wire = TrajectoryV2::default();
+        wire.write_plan(1, t, (commander.id(), 7), &plan).unwrap();
         c.send_plan(wire);
         run(&mut c, &mut t, 2);
         assert_eq!(c.state().plan_id, 7, "the servo core took the plan");

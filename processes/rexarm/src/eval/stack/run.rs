@@ -1,13 +1,13 @@
 //! One scene in lockstep: the cell ([`LockstepCell`]) ticks at the servo period, the camera
 //! path renders at the camera's cadence only while the planner waits for a picture, and the
-//! planner steps at 100 Hz and sends its plans to the servo core as `TrajectoryV1`.
+//! planner steps at 100 Hz and sends its plans to the servo core as `TrajectoryV2`.
 
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use render::{CellGeometry, Renderer, Rig, random_lighting};
 use rt_config::CellConfig;
 use serde::Serialize;
-use shared_types::{BlockColor, TaskStep, TrajectoryV1};
+use shared_types::{BlockColor, Commander, DEFAULT_LEASE_MS, TaskStep, TrajectoryV2};
 use task_planner::{Inputs, LogEvent, Planner, PlannerConfig, Task};
 use world::{Scene, SceneOptions, WorldConfig, WorldEvent};
 
@@ -164,6 +164,8 @@ pub fn run_scene(ctx: &RunContext<'_>, spec: &SceneSpec) -> Result<SceneOutcome,
     let mut next_plan_ns = planner_start;
     let mut camera_ticks = 0;
     let mut plan_seq = 0;
+    // One commander id for every run: the lockstep evaluation replays bit for bit.
+    let mut commander = Commander::new(0x5eed, "task_planner", DEFAULT_LEASE_MS);
     let mut status = None;
     let mut timed_out = false;
     let mut failure: Option<String> = None;
@@ -211,18 +213,23 @@ pub fn run_scene(ctx: &RunContext<'_>, spec: &SceneSpec) -> Result<SceneOutcome,
         }
         if t >= next_plan_ns {
             next_plan_ns += PLANNER_PERIOD_NS;
+            // As the planner's shell: it claims the lease and sees the arm only while it holds it.
+            if let Some(claim) = commander.claim_due(t) {
+                cell.send_command(claim);
+            }
+            let holds = cell.status().is_some_and(|s| commander.holds(s));
             let out = planner.step(
                 t,
                 &Inputs {
-                    arm_state: Some(cell.state()),
-                    arm_status: cell.status(),
+                    arm_state: Some(cell.state()).filter(|_| holds),
+                    arm_status: cell.status().filter(|_| holds),
                     detections: camera.newest(),
                 },
             );
             if let Some(plan) = &out.plan {
                 plan_seq += 1;
-                let mut wire = TrajectoryV1::default();
-                wire.write_plan(plan_seq, t, plan.plan_id, &plan.plan)?;
+                let mut wire = TrajectoryV2::default();
+                wire.write_plan(plan_seq, t, (commander.id(), plan.plan_id), &plan.plan)?;
                 cell.send_plan(wire);
                 following = Some((plan.plan_id, plan.plan.clone()));
             }

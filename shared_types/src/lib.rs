@@ -27,6 +27,7 @@
 pub mod camera;
 mod enums;
 mod error;
+mod heartbeat;
 pub mod services;
 mod text;
 
@@ -49,6 +50,7 @@ pub use enums::{
     TaskStep,
 };
 pub use error::{WireError, wire_bool};
+pub use heartbeat::{HeartbeatV1, ProcessKind};
 pub use status::{ArmStatusV1, NO_COLOR, NO_TASK, TaskStatusV1, faults};
 pub use text::{TEXT_CAPACITY, WireText};
 pub use vision::{BlockDetectionsV1, BlockV1, MAX_BLOCKS, MAX_LAYER};
@@ -91,6 +93,7 @@ mod layout_tests {
             (services::SIM_TRUTH, type_name::<BlockDetectionsV1>()),
             (services::VISION_BLOCKS, type_name::<BlockDetectionsV1>()),
             (services::TASK_STATUS, type_name::<TaskStatusV1>()),
+            (services::HEARTBEAT, type_name::<HeartbeatV1>()),
         ];
         for (topic, (name, payload)) in services::TOPICS.iter().zip(by_service) {
             assert_eq!((topic.name, topic.payload_type), (name, payload));

@@ -22,6 +22,7 @@
 //! | [`SIM_TRUTH`] | [`BlockDetectionsV1`](crate::BlockDetectionsV1) | 30 Hz | 1 | 1 (4) | latest value |
 //! | [`VISION_BLOCKS`] | [`BlockDetectionsV1`](crate::BlockDetectionsV1) | ≤ 30 Hz | 1 | 1 (4) | latest value |
 //! | [`TASK_STATUS`] | [`TaskStatusV1`](crate::TaskStatusV1) | ~10 Hz + changes | 1 | 4 (16) | latest value |
+//! | [`HEARTBEAT`] | [`HeartbeatV1`](crate::HeartbeatV1) | ~10 Hz per process | 0 | 64 (64) | every beat of every process reaches the supervisor |
 
 use std::sync::atomic::{AtomicU64, Ordering};
 
@@ -232,6 +233,26 @@ pub const TASK_STATUS_QOS: Qos = Qos {
     ..Qos::latest(16)
 };
 
+/// Main-loop beats of every long-running process, [`HeartbeatV1`](crate::HeartbeatV1).
+pub const HEARTBEAT: &str = "health/heartbeat";
+/// QoS of [`HEARTBEAT`]: one service for the whole set, so many publishers (each process, a
+/// restart overlapping its dying predecessor, the tools); no history (an old beat says nothing
+/// about now); the supervisor's buffer holds 64 beats, six seconds of the set at 10 Hz between
+/// its 20 ms polls.
+pub const HEARTBEAT_QOS: Qos = Qos {
+    history_size: 0,
+    subscriber_max_buffer_size: 64,
+    subscriber_buffer_size: 64,
+    subscriber_max_borrowed_samples: 2,
+    max_publishers: 16,
+    max_subscribers: 4,
+    max_nodes: 24,
+    publisher_max_loaned_samples: 1,
+    enable_safe_overflow: true,
+};
+/// The beat period every process aims at (10 Hz).
+pub const HEARTBEAT_PERIOD_NS: u64 = 100_000_000;
+
 /// One row of [`TOPICS`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Topic {
@@ -244,7 +265,7 @@ pub struct Topic {
 }
 
 /// Every service, for tools that list, probe or clean them up.
-pub const TOPICS: [Topic; 10] = [
+pub const TOPICS: [Topic; 11] = [
     Topic {
         name: ARM_STATE,
         payload_type: "rexarm::ArmStateV1",
@@ -294,6 +315,11 @@ pub const TOPICS: [Topic; 10] = [
         name: TASK_STATUS,
         payload_type: "rexarm::TaskStatusV1",
         qos: TASK_STATUS_QOS,
+    },
+    Topic {
+        name: HEARTBEAT,
+        payload_type: "rexarm::HeartbeatV1",
+        qos: HEARTBEAT_QOS,
     },
 ];
 
@@ -346,6 +372,7 @@ pub struct ServiceNames {
     sim_truth: ServiceName,
     vision_blocks: ServiceName,
     task_status: ServiceName,
+    heartbeat: ServiceName,
 }
 
 impl ServiceNames {
@@ -381,6 +408,7 @@ impl ServiceNames {
             sim_truth: resolve(SIM_TRUTH)?,
             vision_blocks: resolve(VISION_BLOCKS)?,
             task_status: resolve(TASK_STATUS)?,
+            heartbeat: resolve(HEARTBEAT)?,
         })
     }
 
@@ -461,6 +489,10 @@ impl ServiceNames {
     /// [`TASK_STATUS`] under the namespace.
     pub fn task_status(&self) -> &ServiceName {
         &self.task_status
+    }
+    /// [`HEARTBEAT`] under the namespace.
+    pub fn heartbeat(&self) -> &ServiceName {
+        &self.heartbeat
     }
 }
 

@@ -17,8 +17,15 @@ use shared_types::*;
 
 type TestResult = Result<(), Box<dyn core::error::Error>>;
 
-fn node() -> Result<Node<ipc::Service>, NodeCreationFailure> {
-    NodeBuilder::new().create::<ipc::Service>()
+/// A node on the cell's iceoryx2 config. (proc_shell, which every process uses, depends on
+/// shared_types, so this test loads the same file itself.)
+fn node() -> Result<Node<ipc::Service>, Box<dyn core::error::Error>> {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../config/iceoryx2.toml");
+    let file = iceoryx2::prelude::FilePath::new(path.as_bytes())?;
+    let config = iceoryx2::config::Config::from_file(&file)?;
+    Ok(NodeBuilder::new()
+        .config(&config)
+        .create::<ipc::Service>()?)
 }
 
 /// Publishes `value` once and checks the subscriber reads back the same value, and nothing more.

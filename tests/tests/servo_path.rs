@@ -38,7 +38,7 @@ struct Operator {
 
 impl Operator {
     fn new(names: &ServiceNames) -> Self {
-        let node = NodeBuilder::new().create::<ipc::Service>().unwrap();
+        let node = proc_shell::node().unwrap();
         // Keep every 1 kHz sample between polls.
         let state = keep_all_subscriber(&node, names.arm_state(), services::ARM_STATE_QOS);
         let status = keep_all_subscriber(&node, names.arm_status(), services::ARM_STATUS_QOS);

@@ -143,7 +143,8 @@ fn killed_detector_and_planner_are_restarted_and_the_tower_is_finished() {
 fn services_of(namespace: &str) -> (Vec<String>, Vec<String>) {
     let prefix = format!("{namespace}/");
     let (mut names, mut tokens) = (Vec::new(), Vec::new());
-    ipc::Service::list(Config::global_config(), |s| {
+    let (config, _) = proc_shell::iceoryx2_config().unwrap();
+    ipc::Service::list(config, |s| {
         let name = s.static_details.name().as_str().to_owned();
         if name.starts_with(&prefix) {
             names.push(name);
@@ -156,7 +157,7 @@ fn services_of(namespace: &str) -> (Vec<String>, Vec<String>) {
     (names, tokens)
 }
 
-/// Files under /dev/shm and /tmp/iceoryx2 whose name holds one of `tokens`.
+/// Files under /dev/shm and /tmp/rexarm/iceoryx2 whose name holds one of `tokens`.
 fn files_with(tokens: &[String]) -> Vec<String> {
     fn walk(dir: &std::path::Path, out: &mut Vec<std::path::PathBuf>) {
         for e in std::fs::read_dir(dir).into_iter().flatten().flatten() {
@@ -168,7 +169,7 @@ fn files_with(tokens: &[String]) -> Vec<String> {
         }
     }
     let mut files = Vec::new();
-    for root in ["/dev/shm", "/tmp/iceoryx2"] {
+    for root in ["/dev/shm", "/tmp/rexarm/iceoryx2"] {
         walk(std::path::Path::new(root), &mut files);
     }
     files
@@ -206,7 +207,7 @@ fn sigterm_to_the_supervisor_leaves_nothing() {
     );
     assert!(
         !files_with(&tokens).is_empty(),
-        "the running set's services have no files under /dev/shm or /tmp/iceoryx2"
+        "the running set's services have no files under /dev/shm or /tmp/rexarm/iceoryx2"
     );
 
     set.supervisor.signal(libc::SIGTERM);

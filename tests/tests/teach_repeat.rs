@@ -131,7 +131,7 @@ fn a_path_taught_by_hand_is_repeated() {
     );
 
     // Repeat from where teaching left the arm (B): back to the first taught pose, through A to B.
-    let node = NodeBuilder::new().create::<ipc::Service>().unwrap();
+    let node = proc_shell::node().unwrap();
     let states: Subscriber<ipc::Service, ArmStateV1, ()> =
         keep_all_subscriber(&node, names.arm_state(), services::ARM_STATE_QOS);
     let mut repeat = Command::new(binary("rexarm"))

@@ -6,6 +6,8 @@
 //! loop (the servo loop: every 100th). Never from a side thread: a beat says the main loop is
 //! turning. Sending loans a sample from shared memory and allocates nothing.
 
+use std::cell::Cell;
+
 use iceoryx2::node::Node;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
@@ -22,20 +24,17 @@ pub struct Heartbeat {
     publisher: Publisher<ipc::Service, HeartbeatV1, ()>,
     pid: u32,
     kind: ProcessKind,
-    seq: u64,
-    next_ns: u64,
-    failed: u64,
+    // Cells: a beat is sent through `&self`, so the heartbeat sits in a process's shared ports.
+    seq: Cell<u64>,
+    next_ns: Cell<u64>,
+    failed: Cell<u64>,
 }
 
 fn service(
     node: &Node<ipc::Service>,
     names: &ServiceNames,
 ) -> Result<
-    iceoryx2::service::port_factory::publish_subscribe::PortFactory<
-        ipc::Service,
-        HeartbeatV1,
-        (),
-    >,
+    iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, HeartbeatV1, ()>,
     ShellError,
 > {
     services::HEARTBEAT_QOS
@@ -74,31 +73,31 @@ impl Heartbeat {
             publisher,
             pid: std::process::id(),
             kind,
-            seq: 0,
-            next_ns: 0,
-            failed: 0,
+            seq: Cell::new(0),
+            next_ns: Cell::new(0),
+            failed: Cell::new(0),
         })
     }
 
     /// Sends a beat if a period has passed since the last one; `loops` is the main loop's
     /// iteration count. Returns whether it sent.
-    pub fn tick(&mut self, loops: u64) -> bool {
+    pub fn tick(&self, loops: u64) -> bool {
         let now_ns = monotonic_ns();
-        if now_ns < self.next_ns {
+        if now_ns < self.next_ns.get() {
             return false;
         }
         self.beat_at(now_ns, loops)
     }
 
     /// Sends a beat now (for a fixed-rate loop that calls it every n-th cycle).
-    pub fn beat(&mut self, loops: u64) -> bool {
+    pub fn beat(&self, loops: u64) -> bool {
         self.beat_at(monotonic_ns(), loops)
     }
 
-    fn beat_at(&mut self, now_ns: u64, loops: u64) -> bool {
-        self.next_ns = now_ns.saturating_add(HEARTBEAT_PERIOD_NS);
+    fn beat_at(&self, now_ns: u64, loops: u64) -> bool {
+        self.next_ns.set(now_ns.saturating_add(HEARTBEAT_PERIOD_NS));
         let beat = HeartbeatV1 {
-            seq: self.seq,
+            seq: self.seq.get(),
             stamp_ns: now_ns,
             loops,
             pid: self.pid,
@@ -109,16 +108,16 @@ impl Heartbeat {
             Ok(sample) => sample.write_payload(beat).send().is_ok(),
             Err(_) => false,
         };
-        self.seq += 1;
+        self.seq.set(self.seq.get() + 1);
         if !sent {
-            self.failed += 1;
+            self.failed.set(self.failed.get() + 1);
         }
         sent
     }
 
     /// Beats that could not be sent.
     pub fn failed(&self) -> u64 {
-        self.failed
+        self.failed.get()
     }
 }
 
@@ -181,7 +180,7 @@ mod tests {
         let names = ServiceNames::isolated("proc-shell-beat").unwrap();
         let node = crate::node().unwrap();
         let mut reader = HeartbeatReader::open(&node, &names).unwrap();
-        let mut hb = Heartbeat::open(&node, &names, ProcessKind::Test).unwrap();
+        let hb = Heartbeat::open(&node, &names, ProcessKind::Test).unwrap();
         assert!(hb.tick(1));
         // Within the period: no second beat.
         assert!(!hb.tick(2));

@@ -105,13 +105,14 @@ pub fn parse(text: &str, source_name: &str) -> Result<Config, ShellError> {
     };
     let config: Config = toml::from_str(text).map_err(parse_error)?;
     // iceoryx2's structs take unknown keys silently; a round trip shows them.
-    let known: toml::Table = toml::from_str(
-        &toml::to_string(&config).map_err(|e| ShellError::ParseConfig {
-            source_name: source_name.to_owned(),
-            source: serde::de::Error::custom(e),
-        })?,
-    )
-    .map_err(parse_error)?;
+    let known: toml::Table =
+        toml::from_str(
+            &toml::to_string(&config).map_err(|e| ShellError::ParseConfig {
+                source_name: source_name.to_owned(),
+                source: serde::de::Error::custom(e),
+            })?,
+        )
+        .map_err(parse_error)?;
     let given: toml::Table = toml::from_str(text).map_err(parse_error)?;
     if let Some(key) = unknown_key(&given, &known, "") {
         return Err(ShellError::ParseConfig {
@@ -167,7 +168,9 @@ pub fn check_root(root: &Path) -> Result<(), ShellError> {
     }
     let meta = std::fs::symlink_metadata(root).map_err(|e| bad(e.to_string()))?;
     if !meta.is_dir() {
-        return Err(bad("not a directory (a symbolic link is refused too)".into()));
+        return Err(bad(
+            "not a directory (a symbolic link is refused too)".into()
+        ));
     }
     // SAFETY: geteuid has no preconditions and cannot fail.
     let me = unsafe { libc::geteuid() };

@@ -19,8 +19,7 @@ fn helper_starts_like_a_process() {
     proc_shell::init_logging();
     let names = shared_types::services::ServiceNames::isolated("proc-shell-cwd").unwrap();
     let node = proc_shell::node().unwrap();
-    let mut hb =
-        proc_shell::Heartbeat::open(&node, &names, shared_types::ProcessKind::Test).unwrap();
+    let hb = proc_shell::Heartbeat::open(&node, &names, shared_types::ProcessKind::Test).unwrap();
     assert!(hb.beat(0));
     let (config, source) = proc_shell::iceoryx2_config().unwrap();
     println!(

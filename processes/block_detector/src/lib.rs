@@ -75,14 +75,8 @@ impl From<ShellError> for Failure {
 }
 
 fn init_logging() {
-    let filter = tracing_subscriber::EnvFilter::try_from_default_env()
-        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info"));
     // A second initialisation (run called twice in one process) keeps the first subscriber.
-    let _ = tracing_subscriber::fmt()
-        .with_env_filter(filter)
-        .with_writer(std::io::stderr)
-        .with_ansi(std::io::IsTerminal::is_terminal(&std::io::stderr()))
-        .try_init();
+    proc_shell::init_logging();
 }
 
 /// The calibration plan of the command line: `--auto-calibrate`, else `--calib FILE`, else
@@ -154,9 +148,7 @@ fn run_inner(cli: &Cli) -> Result<(), Failure> {
         colors.file().classes.len()
     );
     let mut finder = core::BlockFinder::new(colors, params, cell.arm().clone());
-    let node = NodeBuilder::new()
-        .create::<ipc::Service>()
-        .map_err(|e| Failure::runtime(format!("cannot create the iceoryx2 node: {e:?}")))?;
+    let node = proc_shell::node().map_err(Failure::runtime)?;
     // iceoryx2 installs its SIGINT/SIGTERM handler on the first wait: do it now, before
     // `ready:`, so that a signal from then on stops the process cleanly.
     if shell::termination_requested(&node) {

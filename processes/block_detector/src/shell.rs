@@ -15,7 +15,7 @@ use iceoryx2::prelude::*;
 use kinematics::Joints;
 use rt_config::timer::monotonic_ns;
 use shared_types::services::{self, ServiceNames};
-use shared_types::{ArmStateV1, BlockDetectionsV1, CameraFrameV1};
+use shared_types::{ArmStateV1, BlockDetectionsV1, CameraFrameV1, ProcessKind};
 use vision::Calibration;
 use vision::auto::AutoInputs;
 
@@ -32,6 +32,7 @@ pub struct Ports {
     frames: Subscriber<ipc::Service, CameraFrameV1, ()>,
     arm_state: Subscriber<ipc::Service, ArmStateV1, ()>,
     blocks: Publisher<ipc::Service, BlockDetectionsV1, ()>,
+    heartbeat: proc_shell::Heartbeat,
     /// Full name of the frame service.
     pub frame_service: String,
     /// Full name of the arm state service.
@@ -84,6 +85,9 @@ pub enum ShellError {
         /// iceoryx2's error.
         reason: String,
     },
+    /// The heartbeat's service or publisher could not be opened.
+    #[error("heartbeat: {0}")]
+    Heartbeat(proc_shell::ShellError),
     /// The automatic calibration could not be written to `--write-calib`.
     #[error("--write-calib: {0}")]
     WriteCalibration(vision::VisionError),
@@ -147,7 +151,10 @@ pub fn open_ports(node: &Node<ipc::Service>, names: &ServiceNames) -> Result<Por
         .apply_publisher(service.publisher_builder())
         .create()
         .map_err(|e| ipc("create publisher", &blocks_service, e))?;
+    let heartbeat = proc_shell::Heartbeat::open(node, names, ProcessKind::BlockDetector)
+        .map_err(ShellError::Heartbeat)?;
     Ok(Ports {
+        heartbeat,
         frames,
         arm_state,
         blocks,
@@ -197,11 +204,14 @@ pub fn run(
     let mut joints: Option<Joints> = None;
     let mut seq = 0u64;
     let mut busy = false;
+    let mut loops = 0u64;
     let stopped = loop {
         let pause = if busy { Duration::ZERO } else { POLL };
         if node.wait(pause).is_err() {
             break Stopped::Signal;
         }
+        loops += 1;
+        ports.heartbeat.tick(loops);
         busy = false;
         while let Some(state) = ports
             .arm_state

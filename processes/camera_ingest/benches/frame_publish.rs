@@ -33,7 +33,7 @@ fn fill(frame: &mut CameraFrameV1, image: &CameraFrameV1) {
 
 fn publish(c: &mut Criterion) {
     let names = ServiceNames::isolated("camera-bench").unwrap();
-    let node = NodeBuilder::new().create::<ipc::Service>().unwrap();
+    let node = proc_shell::node().unwrap();
     let qos = services::CAMERA_FRAME_QOS;
     let service = qos
         .apply(

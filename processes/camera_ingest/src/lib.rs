@@ -90,14 +90,8 @@ impl From<ShellError> for Failure {
 }
 
 fn init_logging() {
-    let filter = tracing_subscriber::EnvFilter::try_from_default_env()
-        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info"));
     // A second initialisation (run called twice in one process) keeps the first subscriber.
-    let _ = tracing_subscriber::fmt()
-        .with_env_filter(filter)
-        .with_writer(std::io::stderr)
-        .with_ansi(std::io::IsTerminal::is_terminal(&std::io::stderr()))
-        .try_init();
+    proc_shell::init_logging();
 }
 
 /// The frames directory: `--files-dir`, else `[camera] files_dir` relative to the config file.
@@ -119,9 +113,7 @@ fn run_inner(cli: &Cli) -> Result<(), Failure> {
     let camera = &config.file().camera;
     let kind = cli.source.unwrap_or(camera.source.into());
     let period_ns = 1_000_000_000 / u64::from(camera.rate_hz.max(1));
-    let node = NodeBuilder::new()
-        .create::<ipc::Service>()
-        .map_err(|e| Failure::runtime(format!("cannot create the iceoryx2 node: {e:?}")))?;
+    let node = proc_shell::node().map_err(Failure::runtime)?;
     // iceoryx2 installs its SIGINT/SIGTERM handler on the first termination check: do it now,
     // before `ready:`, so that a signal from then on stops the process cleanly.
     if shell::termination_requested(&node) {

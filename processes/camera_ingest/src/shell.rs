@@ -5,8 +5,8 @@ use std::time::Duration;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::prelude::*;
 use rt_config::timer::{PeriodicTimer, monotonic_ns};
-use shared_types::CameraFrameV1;
 use shared_types::services::{self, ServiceNames};
+use shared_types::{CameraFrameV1, ProcessKind};
 
 use crate::core::{Counters, IngestCore};
 use crate::record::{RecordError, RecordSummary, Recorder};
@@ -20,6 +20,8 @@ pub const SUMMARY_EVERY_NS: u64 = 5_000_000_000;
 pub struct FrameOutput {
     /// The publisher.
     pub publisher: Publisher<ipc::Service, CameraFrameV1, ()>,
+    /// The process's heartbeat, sent from the frame loop.
+    pub heartbeat: proc_shell::Heartbeat,
     /// The full service name.
     pub service: String,
 }
@@ -115,8 +117,11 @@ pub fn open_output(
         .apply_publisher(service.publisher_builder())
         .create()
         .map_err(|e| ipc("create publisher", format!("{e:?}")))?;
+    let heartbeat = proc_shell::Heartbeat::open(node, names, ProcessKind::CameraIngest)
+        .map_err(|e| ipc("open the heartbeat", e.to_string()))?;
     Ok(FrameOutput {
         publisher,
+        heartbeat,
         service: name.as_str().to_owned(),
     })
 }
@@ -157,10 +162,13 @@ pub fn run(
     // A loaned, initialised sample the source has not filled yet (kept across empty polls, so
     // polling costs no 1.5 MB initialisation).
     let mut pending = None;
+    let mut loops = 0u64;
     let stopped = loop {
         if termination_requested(node) {
             break Stopped::Signal;
         }
+        loops += 1;
+        output.heartbeat.tick(loops);
         let tick = timer.wait();
         if pace == Pace::Timer {
             core.on_missed_deadlines(tick.missed);

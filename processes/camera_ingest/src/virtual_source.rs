@@ -94,7 +94,7 @@ mod tests {
     #[test]
     fn frames_on_sim_kinect_are_copied_with_their_stamp_and_seq() {
         let names = ServiceNames::isolated("camera-virtual-unit").expect("names");
-        let node = NodeBuilder::new().create::<ipc::Service>().expect("node");
+        let node = proc_shell::node().expect("node");
         let mut source = VirtualSource::open(&node, &names).expect("opens");
         let qos = services::SIM_KINECT_QOS;
         let service = qos

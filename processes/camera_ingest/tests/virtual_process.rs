@@ -30,7 +30,7 @@ const MALFORMED_SEQ: u64 = 5;
 #[test]
 fn sim_kinect_frames_are_republished_with_their_pixels_gaps_and_rejects_counted() {
     let names = ServiceNames::isolated("camera-virtual").unwrap();
-    let node = NodeBuilder::new().create::<ipc::Service>().unwrap();
+    let node = proc_shell::node().unwrap();
     let qos = services::SIM_KINECT_QOS;
     let service = qos
         .apply(

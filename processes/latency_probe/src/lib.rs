@@ -34,10 +34,7 @@ pub use error::ProbeError;
 /// error into a one-line message on stderr (and `{"error": ..}` on stdout with `--json`) and an
 /// exit status.
 pub fn run(cli: Cli) -> ExitCode {
-    init_tracing();
-    // iceoryx2's own logger: warnings such as "no config file was loaded, defaults used" are
-    // noise here; IOX2_LOG_LEVEL still overrides.
-    iceoryx2::prelude::set_log_level_from_env_or(iceoryx2::prelude::LogLevel::Error);
+    proc_shell::init_logging();
     for signal in signals::install() {
         tracing::warn!("cannot handle signal {signal}: it will end the probe abruptly");
     }
@@ -64,13 +61,4 @@ pub fn run(cli: Cli) -> ExitCode {
             ExitCode::from(err.exit_code())
         }
     }
-}
-
-fn init_tracing() {
-    let filter = tracing_subscriber::EnvFilter::try_from_default_env()
-        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info"));
-    let _ = tracing_subscriber::fmt()
-        .with_env_filter(filter)
-        .with_writer(std::io::stderr)
-        .try_init();
 }

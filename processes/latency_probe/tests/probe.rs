@@ -216,7 +216,7 @@ fn status(seq: u64) -> ArmStatusV1 {
 #[test]
 fn servo_reads_lateness_gaps_and_overruns_from_a_publisher() {
     let names = ServiceNames::isolated("latency-probe-servo").unwrap();
-    let node = NodeBuilder::new().create::<ipc::Service>().unwrap();
+    let node = proc_shell::node().unwrap();
     let state_service = ARM_STATE_QOS
         .apply(
             node.service_builder(names.arm_state())

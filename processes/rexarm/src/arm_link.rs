@@ -56,9 +56,7 @@ impl ArmLink {
     /// Opens the services of namespace `namespace` (creating them if the servo loop has not yet).
     pub fn open(namespace: &str) -> anyhow::Result<Self> {
         let names = ServiceNames::new(namespace).map_err(|e| anyhow!("--namespace: {e}"))?;
-        let node = NodeBuilder::new()
-            .create::<ipc::Service>()
-            .map_err(|e| anyhow!("iceoryx2 node: {e:?}"))?;
+        let node = proc_shell::node()?;
         // iceoryx2 installs its SIGINT/SIGTERM handler at the first wait: do it now, so Ctrl-C
         // during a teach session ends it cleanly (torque back on) instead of killing it.
         if node.wait(Duration::ZERO).is_err() {

@@ -108,7 +108,7 @@ fn a_recording_ended_by_sigint_writes_the_csv_and_the_pictures() {
         .unwrap();
     wait_for(&log, "ready:", &mut child);
 
-    let node = NodeBuilder::new().create::<ipc::Service>().unwrap();
+    let node = proc_shell::node().unwrap();
     let state_service = services::ARM_STATE_QOS
         .apply(
             node.service_builder(names.arm_state())
@@ -308,7 +308,7 @@ fn until_task_end_stops_by_itself_when_the_planner_is_done() {
         .spawn()
         .unwrap();
     wait_for(&log, "ready:", &mut child);
-    let node = NodeBuilder::new().create::<ipc::Service>().unwrap();
+    let node = proc_shell::node().unwrap();
     let state_service = services::ARM_STATE_QOS
         .apply(
             node.service_builder(names.arm_state())

@@ -7,7 +7,9 @@ use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
 use shared_types::services::{self, Qos, ServiceNames};
-use shared_types::{ArmCommandV1, ArmStateV1, ArmStatusV1, GripperActionV1, TrajectoryV1};
+use shared_types::{
+    ArmCommandV1, ArmStateV1, ArmStatusV1, GripperActionV1, ProcessKind, TrajectoryV1,
+};
 
 /// Samples of one kind read per cycle at most; the rest wait in the subscriber's queue.
 pub const MAX_PER_CYCLE: usize = 8;
@@ -19,6 +21,7 @@ pub struct LoopPorts {
     trajectories: Subscriber<ipc::Service, TrajectoryV1, ()>,
     commands: Subscriber<ipc::Service, ArmCommandV1, ()>,
     gripper_actions: Subscriber<ipc::Service, GripperActionV1, ()>,
+    heartbeat: proc_shell::Heartbeat,
     // Declared last: dropped after the ports.
     _node: Node<ipc::Service>,
 }
@@ -86,10 +89,7 @@ impl LoopPorts {
     /// port under `names`.
     pub fn create(names: &ServiceNames) -> Result<Self, BoxError> {
         // A node of a killed process leaves stale services behind; creating a node cleans them.
-        let node = NodeBuilder::new()
-            .signal_handling_mode(SignalHandlingMode::Disabled)
-            .create::<ipc::Service>()
-            .map_err(|e| format!("iceoryx2 node: {e:?}"))?;
+        let node = proc_shell::node_with_signals(SignalHandlingMode::Disabled)?;
         Ok(Self {
             state: publisher(&node, names.arm_state(), services::ARM_STATE_QOS)?,
             status: publisher(&node, names.arm_status(), services::ARM_STATUS_QOS)?,
@@ -100,6 +100,7 @@ impl LoopPorts {
                 names.gripper_action(),
                 services::GRIPPER_ACTION_QOS,
             )?,
+            heartbeat: proc_shell::Heartbeat::open(&node, names, ProcessKind::ServoLoop)?,
             _node: node,
         })
     }
@@ -122,6 +123,12 @@ impl LoopPorts {
     /// Publishes the arm state; `false` if it could not be sent (counted by the caller).
     pub fn publish_state(&self, state: &ArmStateV1) -> bool {
         send(&self.state, *state)
+    }
+
+    /// Sends a heartbeat with the cycle count (the loop calls it every 100th cycle: loan, write,
+    /// send, no allocation); `false` if it could not be sent.
+    pub fn beat(&self, cycles: u64) -> bool {
+        self.heartbeat.beat(cycles)
     }
 
     /// Publishes the status; `false` if it could not be sent.

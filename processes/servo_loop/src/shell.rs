@@ -23,6 +23,7 @@ use crate::core::{BusRx, Core, CoreConfig, CoreOptions, GripperEvent, Inputs, RE
 use crate::gripper::{Gripper, GripperSettings};
 use crate::ipc::{LoopPorts, MAX_PER_CYCLE};
 use crate::signals;
+use shared_types::services::HEARTBEAT_PERIOD_NS;
 
 /// How often a lost bus port is reopened.
 const REOPEN_INTERVAL_NS: u64 = 100_000_000;
@@ -180,6 +181,9 @@ impl Shell {
 
     fn run(&mut self, period_ns: u64) -> anyhow::Result<()> {
         let mut timer = PeriodicTimer::new(period_ns).context("the loop timer")?;
+        // A beat every 100th cycle at 1 kHz: the heartbeat's 10 Hz from the loop itself.
+        let beat_every = (HEARTBEAT_PERIOD_NS / period_ns.max(1)).max(1);
+        let mut cycles: u64 = 0;
         while !signals::stop_requested() {
             let tick = timer.wait();
             self.overruns += tick.missed;
@@ -189,6 +193,10 @@ impl Shell {
             self.cycle(tick.deadline_ns, tick.woke_ns, tick.lateness_ns, latest_ns);
             if monotonic_ns() > tick.deadline_ns.saturating_add(period_ns) {
                 self.overruns += 1;
+            }
+            cycles += 1;
+            if cycles % beat_every == 0 {
+                self.ports.beat(cycles);
             }
         }
         let s = self.core_status();

@@ -4,7 +4,7 @@ use std::path::{Path, PathBuf};
 
 use clap::{Parser, ValueEnum};
 
-use crate::core::{Policy, ProcSpec, Role};
+use crate::core::{HeartbeatPolicy, Policy, ProcSpec, Role};
 use crate::error::SetupError;
 
 /// The names of the processes, in launch order.
@@ -107,6 +107,13 @@ pub struct Args {
     /// How long each stop stage (stop request, SIGTERM, SIGKILL) waits, ms.
     #[arg(long, default_value_t = 3_000)]
     pub grace_ms: u64,
+    /// A ready process whose main loop sends no heartbeat for this long is hung: killed
+    /// (SIGKILL) and restarted like a dead one, ms; 0 turns the watch off.
+    #[arg(long, default_value_t = 2_000)]
+    pub heartbeat_timeout_ms: u64,
+    /// The silence allowed after a process's `ready:` line before its first beats, ms.
+    #[arg(long, default_value_t = 10_000)]
+    pub heartbeat_grace_ms: u64,
     /// Extra arguments for one process: `NAME=ARGS` (ARGS split on whitespace), repeatable, e.g.
     /// `--extra "virtual_cell=--status-corrupt 0.01"`.
     #[arg(long = "extra", value_name = "NAME=ARGS")]
@@ -144,6 +151,10 @@ impl Args {
         Policy {
             max_restarts: self.max_restarts,
             grace_ns: self.grace_ms.saturating_mul(1_000_000),
+            heartbeat: (self.heartbeat_timeout_ms > 0).then(|| HeartbeatPolicy {
+                timeout_ns: self.heartbeat_timeout_ms.saturating_mul(1_000_000),
+                grace_ns: self.heartbeat_grace_ms.saturating_mul(1_000_000),
+            }),
             ..Policy::default()
         }
     }
@@ -408,5 +419,14 @@ mod tests {
         let p = parse(&["--max-restarts", "2", "--grace-ms", "500"]).policy();
         assert_eq!(p.max_restarts, 2);
         assert_eq!(p.grace_ns, 500_000_000);
+        assert_eq!(
+            p.heartbeat,
+            Some(HeartbeatPolicy {
+                timeout_ns: 2_000_000_000,
+                grace_ns: 10_000_000_000
+            })
+        );
+        let p = parse(&["--heartbeat-timeout-ms", "0"]).policy();
+        assert_eq!(p.heartbeat, None);
     }
 }

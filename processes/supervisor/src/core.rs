@@ -37,6 +37,25 @@ pub struct Policy {
     pub backoff_ns: Vec<u64>,
     /// How long each stop stage (stop request, SIGTERM, SIGKILL) waits for the exit.
     pub grace_ns: u64,
+    /// The heartbeat watch; `None`: off (a child that cannot beat, a test's fake).
+    pub heartbeat: Option<HeartbeatPolicy>,
+}
+
+/// When a running child's silence makes it hung.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct HeartbeatPolicy {
+    /// Silence, since the last beat, after which a ready child is hung.
+    pub timeout_ns: u64,
+    /// Silence allowed after `ready:` before the first beat (the main loop's start-up).
+    pub grace_ns: u64,
+}
+
+impl HeartbeatPolicy {
+    /// The default: 2 s of silence, 10 s after `ready:`.
+    pub const DEFAULT: Self = Self {
+        timeout_ns: 2_000_000_000,
+        grace_ns: 10_000_000_000,
+    };
 }
 
 impl Policy {
@@ -63,6 +82,7 @@ impl Default for Policy {
                 .map(|ms| ms * 1_000_000)
                 .collect(),
             grace_ns: 3_000_000_000,
+            heartbeat: Some(HeartbeatPolicy::DEFAULT),
         }
     }
 }
@@ -107,6 +127,11 @@ pub enum Event {
         /// How it ended.
         exit: Exit,
     },
+    /// The current instance's main loop beat (a `HeartbeatV1` from its pid).
+    Beat {
+        /// Which process.
+        proc: usize,
+    },
     /// The supervisor got SIGINT or SIGTERM (the signal number).
     StopRequested {
         /// The signal.
@@ -149,6 +174,14 @@ pub enum Action {
     },
     /// Every process is up (once per run).
     AllReady,
+    /// A ready process fell silent for longer than the heartbeat allows: SIGKILL its process
+    /// group; its exit is then restarted like any other.
+    KillHung {
+        /// Which process.
+        proc: usize,
+        /// How long it has been silent (since its last beat, or since `ready:`).
+        silent_ns: u64,
+    },
     /// The run is ending: stopping has begun (for the log).
     Stopping(EndReason),
     /// Send `signal` to process `proc`'s process group.
@@ -234,8 +267,13 @@ enum State {
     Idle,
     /// Spawned, waiting for `ready:` since the time.
     Starting { since_ns: u64 },
-    /// Ready.
-    Running,
+    /// Ready since the time; its last beat then.
+    Running {
+        since_ns: u64,
+        last_beat_ns: Option<u64>,
+    },
+    /// Found hung and sent SIGKILL; waiting for its exit.
+    Hung,
     /// Waiting to be restarted.
     Backoff { until_ns: u64 },
     /// Being stopped: the stage sent and when.
@@ -249,7 +287,7 @@ impl State {
     fn alive(self) -> bool {
         matches!(
             self,
-            State::Starting { .. } | State::Running | State::Stopping { .. }
+            State::Starting { .. } | State::Running { .. } | State::Hung | State::Stopping { .. }
         )
     }
 }
@@ -421,12 +459,24 @@ impl Core {
                     return;
                 };
                 if let State::Starting { .. } = p.state {
-                    p.state = State::Running;
+                    p.state = State::Running {
+                        since_ns: now_ns,
+                        last_beat_ns: None,
+                    };
                 }
                 if let Some(a) = p.attempts.last_mut()
                     && a.ready_ns.is_none()
                 {
                     a.ready_ns = Some(now_ns);
+                }
+            }
+            Event::Beat { proc } => {
+                if let Some(Proc {
+                    state: State::Running { last_beat_ns, .. },
+                    ..
+                }) = self.procs.get_mut(*proc)
+                {
+                    *last_beat_ns = Some(now_ns);
                 }
             }
             Event::Exited { proc, exit } => self.on_exit(now_ns, *proc, *exit, out),
@@ -486,6 +536,7 @@ impl Core {
             self.begin_stop(EndReason::NotReady { proc }, out);
             return self.advance_stop_current(now_ns, out);
         }
+        self.watch_heartbeats(now_ns, out);
         // Restarts whose back-off is over.
         for (i, p) in self.procs.iter_mut().enumerate() {
             if let State::Backoff { until_ns } = p.state
@@ -507,7 +558,9 @@ impl Core {
         // Launch: the first idle process once every one before it is up.
         if self.phase == Phase::Launching {
             if let Some(i) = self.procs.iter().position(|p| p.state == State::Idle)
-                && self.procs[..i].iter().all(|p| p.state == State::Running)
+                && self.procs[..i]
+                    .iter()
+                    .all(|p| matches!(p.state, State::Running { .. }))
             {
                 let p = &mut self.procs[i];
                 p.state = State::Starting { since_ns: now_ns };
@@ -522,9 +575,42 @@ impl Core {
                     restart: 0,
                 });
             }
-            if self.procs.iter().all(|p| p.state == State::Running) {
+            if self
+                .procs
+                .iter()
+                .all(|p| matches!(p.state, State::Running { .. }))
+            {
                 self.phase = Phase::Running;
                 out.push(Action::AllReady);
+            }
+        }
+    }
+
+    /// Ready processes silent past the heartbeat policy are killed (their exit restarts them).
+    fn watch_heartbeats(&mut self, now_ns: u64, out: &mut Vec<Action>) {
+        let Some(hb) = self.policy.heartbeat else {
+            return;
+        };
+        for (i, p) in self.procs.iter_mut().enumerate() {
+            let State::Running {
+                since_ns,
+                last_beat_ns,
+            } = p.state
+            else {
+                continue;
+            };
+            let deadline = match last_beat_ns {
+                Some(t) => t
+                    .saturating_add(hb.timeout_ns)
+                    .max(since_ns.saturating_add(hb.grace_ns)),
+                None => since_ns.saturating_add(hb.grace_ns),
+            };
+            if now_ns > deadline {
+                p.state = State::Hung;
+                out.push(Action::KillHung {
+                    proc: i,
+                    silent_ns: now_ns.saturating_sub(last_beat_ns.unwrap_or(since_ns)),
+                });
             }
         }
     }

@@ -71,6 +71,9 @@ pub enum RunError {
     /// The signal handlers could not be installed.
     #[error("installing the SIGINT/SIGTERM handlers: {0}")]
     Signals(std::io::Error),
+    /// The heartbeat subscriber (or its iceoryx2 node) could not be opened.
+    #[error("the heartbeat watch: {0}")]
+    Heartbeat(String),
 }
 
 /// Either.

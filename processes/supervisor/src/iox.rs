@@ -1,8 +1,8 @@
 //! iceoryx2 housekeeping: stale resources of dead processes, and what our namespace leaves.
 //!
 //! iceoryx2 0.10 keeps a node's and a service's resources as files: shared memory in `/dev/shm`
-//! (`iox2_<hash>...`) and the static configs and node records under `/tmp/iceoryx2/services` and
-//! `/tmp/iceoryx2/nodes`. A process killed with SIGKILL leaves them; the next node created (or
+//! (`rexarm_<hash>...`, the prefix of `config/iceoryx2.toml`) and the static configs and node
+//! records under the config's root folder (`/tmp/rexarm/iceoryx2/services` and `.../nodes`). A process killed with SIGKILL leaves them; the next node created (or
 //! [`cleanup_dead_nodes`]) finds the dead node (its process is gone) and removes them, and removes
 //! the dead node from every service it was registered at.
 
@@ -10,8 +10,14 @@ use std::path::{Path, PathBuf};
 
 use iceoryx2::prelude::*;
 
-/// Where iceoryx2 0.10 keeps its files with the default config.
-pub const ROOTS: [&str; 2] = ["/dev/shm", "/tmp/iceoryx2"];
+/// Where iceoryx2 keeps the cell's files: `/dev/shm` and the config's root folder.
+pub fn roots() -> Vec<PathBuf> {
+    let mut roots = vec![PathBuf::from("/dev/shm")];
+    if let Ok((config, _)) = proc_shell::iceoryx2_config() {
+        roots.push(proc_shell::iox::root_of(config));
+    }
+    roots
+}
 
 /// A service of our namespace as iceoryx2 lists it.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -29,11 +35,8 @@ pub struct ServiceInfo {
 }
 
 fn node() -> Result<Node<ipc::Service>, String> {
-    NodeBuilder::new()
-        // The supervisor owns SIGINT/SIGTERM (signal-hook); iceoryx2 must not replace that.
-        .signal_handling_mode(SignalHandlingMode::Disabled)
-        .create::<ipc::Service>()
-        .map_err(|e| format!("creating an iceoryx2 node: {e:?}"))
+    // The supervisor owns SIGINT/SIGTERM (signal-hook); iceoryx2 must not replace that.
+    proc_shell::node_with_signals(SignalHandlingMode::Disabled).map_err(|e| e.to_string())
 }
 
 /// Removes the resources of every dead iceoryx2 node (and our own node again). Returns
@@ -56,7 +59,8 @@ pub fn cleanup_dead_nodes() -> Result<(u64, u64), String> {
 pub fn services_of(namespace: &str) -> Result<Vec<ServiceInfo>, String> {
     let prefix = format!("{namespace}/");
     let mut out = Vec::new();
-    ipc::Service::list(Config::global_config(), |s| {
+    let (config, _) = proc_shell::iceoryx2_config().map_err(|e| e.to_string())?;
+    ipc::Service::list(config, |s| {
         let name = s.static_details.name().as_str().to_owned();
         if name.starts_with(&prefix) {
             let (mut alive, mut other) = (0, 0);
@@ -129,8 +133,8 @@ pub fn remove_orphans(namespace: &str) -> Result<Vec<String>, String> {
 /// Files under [`ROOTS`] whose name contains one of `tokens`.
 pub fn files_with(tokens: &[String]) -> Vec<PathBuf> {
     let mut files = Vec::new();
-    for r in ROOTS {
-        walk(Path::new(r), &mut files);
+    for r in roots() {
+        walk(&r, &mut files);
     }
     files
         .into_iter()
@@ -175,10 +179,7 @@ mod tests {
             return;
         };
         let names = ServiceNames::new(&ns).unwrap();
-        let node = NodeBuilder::new()
-            .signal_handling_mode(SignalHandlingMode::Disabled)
-            .create::<ipc::Service>()
-            .unwrap();
+        let node = proc_shell::node_with_signals(SignalHandlingMode::Disabled).unwrap();
         let q = services::ARM_STATE_QOS;
         let svc = q
             .apply(

@@ -28,8 +28,6 @@ pub use error::{Error, RunError, SetupError};
 /// [`SetupError`] (exit 1) for bad flags, config, namespace or missing binaries, before anything
 /// starts; [`RunError`] (exit 2) when the run directory cannot be written.
 pub fn run(args: &Args) -> Result<u8, Error> {
-    // iceoryx2's own logger: errors only unless IOX2_LOG_LEVEL says otherwise.
-    iceoryx2::prelude::set_log_level_from_env_or(iceoryx2::prelude::LogLevel::Error);
     let names =
         shared_types::services::ServiceNames::new(&args.namespace).map_err(SetupError::from)?;
     rt_config::CellConfig::load(&args.config).map_err(SetupError::from)?;

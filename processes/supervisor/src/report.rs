@@ -69,7 +69,7 @@ pub struct IoxReport {
     pub orphans_removed: Vec<String>,
     /// Services of the namespace still listed at the end.
     pub services_left: Vec<String>,
-    /// Files under /dev/shm and /tmp/iceoryx2 of the namespace's services still there at the end.
+    /// Files under /dev/shm and /tmp/rexarm/iceoryx2 of the namespace's services still there at the end.
     pub files_left: Vec<String>,
     /// How many service tokens (hashes, ids) were looked for in file names.
     pub tokens_checked: usize,

@@ -49,6 +49,12 @@ pub struct Shell {
     tokens: Vec<String>,
     dead_nodes_cleaned: u64,
     pending: Vec<Event>,
+    /// The children's beats and their node (the reader drops first); `None` once the set is
+    /// down, so the final check finds no service of ours.
+    watch: Option<(
+        proc_shell::HeartbeatReader,
+        iceoryx2::node::Node<iceoryx2::prelude::ipc::Service>,
+    )>,
 }
 
 impl Shell {
@@ -90,7 +96,15 @@ impl Shell {
             policy,
         );
         let (tx, rx) = mpsc::channel();
+        let names = shared_types::services::ServiceNames::new(namespace)
+            .map_err(|e| RunError::Heartbeat(e.to_string()))?;
+        // The supervisor owns SIGINT/SIGTERM (signal-hook); iceoryx2 must not replace that.
+        let node = proc_shell::node_with_signals(iceoryx2::prelude::SignalHandlingMode::Disabled)
+            .map_err(|e| RunError::Heartbeat(e.to_string()))?;
+        let beats = proc_shell::HeartbeatReader::open(&node, &names)
+            .map_err(|e| RunError::Heartbeat(e.to_string()))?;
         Ok(Self {
+            watch: Some((beats, node)),
             slots,
             core,
             namespace: namespace.to_owned(),
@@ -119,6 +133,7 @@ impl Shell {
                 break o;
             }
         };
+        self.watch = None;
         let iox = self.final_iceoryx_check();
         let report = Report::new(
             &outcome,
@@ -144,6 +159,24 @@ impl Shell {
         for l in lines {
             self.on_line(&l, &mut events);
         }
+        // Beats are matched to the current instance by pid: an old instance's last beats, or
+        // another process's on the namespace, count for nothing.
+        let mut beat = vec![false; self.slots.len()];
+        while let Some(b) = self.watch.as_mut().and_then(|(r, _)| r.next()) {
+            if let Some(i) = self
+                .slots
+                .iter()
+                .position(|s| s.running.as_ref().is_some_and(|r| r.pid() == b.pid))
+            {
+                beat[i] = true;
+            }
+        }
+        events.extend(
+            beat.iter()
+                .enumerate()
+                .filter(|(_, b)| **b)
+                .map(|(proc, _)| Event::Beat { proc }),
+        );
         for (i, s) in self.slots.iter_mut().enumerate() {
             let Some(r) = s.running.as_mut() else {
                 continue;
@@ -209,6 +242,7 @@ impl Shell {
                     delay_ns as f64 / 1e9
                 ),
                 Action::AllReady => self.all_ready(),
+                Action::KillHung { proc, silent_ns } => self.kill_hung(proc, silent_ns),
                 Action::Stopping(reason) => {
                     self.note_tokens();
                     self.explain(&reason);
@@ -231,6 +265,24 @@ impl Shell {
             }
         }
         None
+    }
+
+    fn kill_hung(&self, proc: usize, silent_ns: u64) {
+        let Some(s) = self.slots.get(proc) else {
+            return;
+        };
+        let Some(r) = &s.running else {
+            return;
+        };
+        let text = format!(
+            "{} (pid {}) is hung: no heartbeat for {:.1} s; killing it (SIGKILL) to restart it",
+            s.launch.spec.name,
+            r.pid(),
+            silent_ns as f64 / 1e9
+        );
+        tracing::error!("{text}");
+        children::log_line(&s.log, &format!("==== supervisor: {text} ===="));
+        r.signal(crate::core::StopSignal::Kill);
     }
 
     fn name(&self, proc: usize) -> &str {
@@ -412,7 +464,11 @@ impl Shell {
                 "iceoryx2: no service or file of `{}` left ({} file tokens checked in {})",
                 self.namespace,
                 r.tokens_checked,
-                iox::ROOTS.join(", ")
+                iox::roots()
+                    .iter()
+                    .map(|r| r.display().to_string())
+                    .collect::<Vec<_>>()
+                    .join(", ")
             );
         } else {
             tracing::warn!(

@@ -55,6 +55,8 @@ echo "rexarm done $(date +%s%N)" >> "$S/order"
 struct Fixture {
     dir: tempfile::TempDir,
     ns: String,
+    /// The supervisor's working directory (default: the test's).
+    cwd: Option<PathBuf>,
 }
 
 impl Fixture {
@@ -77,7 +79,7 @@ impl Fixture {
         std::fs::write(&p, LAB.replace("LAB_FAILS", "")).unwrap();
         std::fs::set_permissions(&p, std::fs::Permissions::from_mode(0o755)).unwrap();
         let ns = ServiceNames::isolated(tag).unwrap().namespace().to_owned();
-        Self { dir, ns }
+        Self { dir, ns, cwd: None }
     }
 
     fn state(&self) -> PathBuf {
@@ -103,6 +105,15 @@ impl Fixture {
             .stdin(Stdio::null())
             .stdout(Stdio::piped())
             .stderr(Stdio::piped());
+        // The shell-script fakes cannot beat: the watch is off unless a test turns it on.
+        if !extra.contains(&"--heartbeat-timeout-ms") {
+            cmd.args(["--heartbeat-timeout-ms", "0"]);
+        }
+        if let Some(dir) = &self.cwd {
+            cmd.current_dir(dir);
+        }
+        cmd.env(BEATER_NS, &self.ns)
+            .env(BEATER, std::env::current_exe().unwrap());
         let mut child = cmd.spawn().unwrap();
         let text = Arc::new(Mutex::new(String::new()));
         for mut s in [
@@ -546,4 +557,95 @@ fn bad_input_of_a_child_is_not_restarted_and_missing_binaries_are_refused() {
     assert!(f.pids("virtual_cell").is_empty());
     let a = std::fs::read_to_string(f.state().join("servo_loop.args")).unwrap();
     assert!(!a.contains("--ports"), "{a}");
+}
+
+/// The test binary, run by a fake as a child that beats (`helper_beats`).
+const BEATER: &str = "SUPERVISOR_TEST_BEATER";
+/// The namespace the beating helper uses.
+const BEATER_NS: &str = "SUPERVISOR_TEST_BEATER_NS";
+
+/// Ready, then becomes a process that beats from its loop (the test binary's `helper_beats`).
+const BEATS: &str =
+    "ready\nexec \"$SUPERVISOR_TEST_BEATER\" --exact helper_beats --nocapture --test-threads 1\n";
+
+/// Not a test on its own: exec'd by a fake servo_loop, it beats at 10 Hz from its loop until
+/// SIGINT/SIGTERM (iceoryx2's handler).
+#[test]
+fn helper_beats() {
+    let Ok(ns) = std::env::var(BEATER_NS) else {
+        return;
+    };
+    if std::env::var_os("FAKE_STATE").is_none() {
+        return;
+    }
+    let names = ServiceNames::new(&ns).unwrap();
+    let node = proc_shell::node().unwrap();
+    let hb = proc_shell::Heartbeat::open(&node, &names, shared_types::ProcessKind::Test).unwrap();
+    let mut loops = 0;
+    while node.wait(Duration::from_millis(20)).is_ok() {
+        loops += 1;
+        hb.tick(loops);
+    }
+}
+
+#[test]
+fn a_stopped_child_is_found_hung_by_its_silence_killed_and_restarted() {
+    let bodies: Vec<(&str, &str)> = NAMES.iter().map(|n| (*n, BEATS)).collect();
+    let mut f = Fixture::new("sup-hung", &bodies);
+    // Started from a directory with a bogus iceoryx2 config: iceoryx2's own search would read it.
+    let cwd = f.dir.path().join("cwd");
+    std::fs::create_dir_all(cwd.join("config")).unwrap();
+    std::fs::write(
+        cwd.join("config/iceoryx2.toml"),
+        "[global]\nprefix = 'bogus_'\nnot toml\n",
+    )
+    .unwrap();
+    f.cwd = Some(cwd);
+    let mut sup = f.start(&[
+        "--heartbeat-timeout-ms",
+        "1000",
+        "--heartbeat-grace-ms",
+        "3000",
+    ]);
+    sup.wait_for("ready: supervisor", SECS);
+    // Well past the grace: the beating servo_loop is left alone.
+    std::thread::sleep(Duration::from_millis(4000));
+    assert!(!sup.text().contains("is hung"), "{}", sup.text());
+    let first = f.pids("servo_loop");
+    assert_eq!(first.len(), 1);
+    // Alive but silent.
+    // SAFETY: plain syscall on a process of this test.
+    unsafe {
+        libc::kill(first[0], libc::SIGSTOP);
+    }
+    sup.wait_for("servo_loop (pid", SECS);
+    sup.wait_for("is hung: no heartbeat for", SECS);
+    sup.wait_for("restarting servo_loop", SECS);
+    let deadline = Instant::now() + SECS;
+    while f.pids("servo_loop").len() < 2 {
+        assert!(Instant::now() < deadline, "{}", sup.text());
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    assert!(!alive(first[0]), "the hung instance was killed");
+    // The new instance beats: not killed in the 5 s after its start (grace 3 s + timeout 1 s).
+    std::thread::sleep(Duration::from_millis(5000));
+    assert_eq!(f.pids("servo_loop").len(), 2, "{}", sup.text());
+    assert_eq!(sup.text().matches("is hung").count(), 1, "{}", sup.text());
+    sup.signal(libc::SIGINT);
+    // A set with a planner interrupted: 128 + SIGINT.
+    assert_eq!(sup.wait(SECS), Some(130), "{}", sup.text());
+    let text = sup.text();
+    assert!(!text.contains("No config file was loaded"), "{text}");
+    assert!(!text.contains("Config file found"), "{text}");
+    let report = f.report();
+    let servo = report["processes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|p| p["name"] == "servo_loop")
+        .unwrap()
+        .clone();
+    assert_eq!(servo["restarts"], 1, "{report}");
+    assert!(f.log("servo_loop").contains("is hung"));
+    assert_all_gone(&f);
 }

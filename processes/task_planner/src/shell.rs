@@ -10,7 +10,7 @@ use rt_config::CellConfig;
 use rt_config::timer::monotonic_ns;
 use shared_types::services::{self, Qos, ServiceNames};
 use shared_types::{
-    ArmStateV1, ArmStatusV1, BlockDetectionsV1, TaskStatusV1, TaskStep, TrajectoryV1,
+    ArmStateV1, ArmStatusV1, BlockDetectionsV1, ProcessKind, TaskStatusV1, TaskStep, TrajectoryV1,
 };
 
 use crate::cli::Args;
@@ -105,9 +105,7 @@ pub fn run(args: &Args) -> Result<(), RunError> {
     // Plan ids unique across restarts: the start time, in ms, as the first id.
     let mut planner = Planner::new(cfg, task, monotonic_ns() / 1_000_000);
 
-    let node = NodeBuilder::new()
-        .create::<ipc::Service>()
-        .map_err(|e| RunError::Ipc(format!("node: {e:?}")))?;
+    let node = proc_shell::node().map_err(|e| RunError::Ipc(e.to_string()))?;
     // iceoryx2 installs its SIGINT/SIGTERM handler at the first wait.
     if node.wait(Duration::ZERO).is_err() {
         return Ok(());
@@ -134,7 +132,12 @@ pub fn run(args: &Args) -> Result<(), RunError> {
     let mut blocks = None;
     let mut plan_seq = 0u64;
     let mut last_status_ns = 0u64;
+    let mut heartbeat = proc_shell::Heartbeat::open(&node, &names, ProcessKind::TaskPlanner)
+        .map_err(|e| RunError::Ipc(e.to_string()))?;
+    let mut loops = 0u64;
     while node.wait(CYCLE).is_ok() {
+        loops += 1;
+        heartbeat.tick(loops);
         newest(&state_sub, &mut state);
         newest(&status_sub, &mut status);
         newest(&blocks_sub, &mut blocks);

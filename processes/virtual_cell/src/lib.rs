@@ -66,15 +66,7 @@ pub mod shell;
 pub use cli::Args;
 pub use shell::{CellSnapshot, RunError, run};
 
-/// Logs to stderr with `tracing`, filtered by `RUST_LOG` (default `info`); iceoryx2's own
-/// logger says errors only (its level from `IOX2_LOG_LEVEL`), not that no iceoryx2 config file
-/// was found.
+/// Logs to stderr ([`proc_shell::init_logging`]).
 pub fn init_logging() {
-    iceoryx2::prelude::set_log_level_from_env_or(iceoryx2::prelude::LogLevel::Error);
-    let filter = tracing_subscriber::EnvFilter::try_from_default_env()
-        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info"));
-    let _ = tracing_subscriber::fmt()
-        .with_env_filter(filter)
-        .with_writer(std::io::stderr)
-        .try_init();
+    proc_shell::init_logging();
 }

@@ -77,7 +77,7 @@ struct Feed {
 
 impl Feed {
     fn open(names: &ServiceNames) -> Feed {
-        let node = NodeBuilder::new().create::<ipc::Service>().unwrap();
+        let node = proc_shell::node().unwrap();
         let kq = services::SIM_KINECT_QOS;
         let kinect = kq
             .apply(
@@ -201,7 +201,7 @@ fn files_under(dir: &Path, out: &mut Vec<PathBuf>) {
 }
 
 /// Stops the cell with `signal` after dropping the test's own ports, and checks it exits 0 and
-/// leaves no iceoryx2 file of its services, ports or node in /dev/shm or /tmp/iceoryx2.
+/// leaves no iceoryx2 file of its services, ports or node in /dev/shm or /tmp/rexarm/iceoryx2.
 fn stop_and_check_clean(mut cell: Cell, feed: Feed, signal: i32) {
     let tokens = feed.tokens.clone();
     assert!(tokens.len() >= 7, "{tokens:?}");
@@ -218,7 +218,7 @@ fn stop_and_check_clean(mut cell: Cell, feed: Feed, signal: i32) {
     assert_eq!(status.code(), Some(0), "{}", cell.log());
     let mut files = Vec::new();
     files_under(Path::new("/dev/shm"), &mut files);
-    files_under(Path::new("/tmp/iceoryx2"), &mut files);
+    files_under(Path::new("/tmp/rexarm/iceoryx2"), &mut files);
     let left: Vec<_> = files
         .iter()
         .filter(|p| {

@@ -172,7 +172,7 @@ struct Truth {
 
 impl Truth {
     fn open(names: &ServiceNames) -> Truth {
-        let node = NodeBuilder::new().create::<ipc::Service>().unwrap();
+        let node = proc_shell::node().unwrap();
         let q = services::SIM_TRUTH_QOS;
         let service = q
             .apply(

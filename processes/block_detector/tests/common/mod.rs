@@ -76,7 +76,7 @@ pub struct Wire {
 
 impl Wire {
     pub fn open(names: &ServiceNames) -> Self {
-        let node = NodeBuilder::new().create::<ipc::Service>().unwrap();
+        let node = proc_shell::node().unwrap();
         let qos = services::CAMERA_FRAME_QOS;
         let service = qos
             .apply(

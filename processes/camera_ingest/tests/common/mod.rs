@@ -211,7 +211,7 @@ impl Frames {
     /// Subscribes camera/frame under `names` (creating the service if camera_ingest is not up),
     /// with the largest buffer the QoS allows so a busy test machine loses as few as possible.
     pub fn subscribe(names: &ServiceNames) -> Self {
-        let node = NodeBuilder::new().create::<ipc::Service>().unwrap();
+        let node = proc_shell::node().unwrap();
         let qos = services::CAMERA_FRAME_QOS;
         let service = qos
             .apply(

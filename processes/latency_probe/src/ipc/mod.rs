@@ -99,9 +99,7 @@ pub fn run_names(namespace: &str) -> Result<ServiceNames, ProbeError> {
 
 /// A node that leaves SIGINT and SIGTERM to the probe's own handler.
 pub fn node() -> Result<Node<ipc::Service>, ProbeError> {
-    NodeBuilder::new()
-        .signal_handling_mode(SignalHandlingMode::Disabled)
-        .create::<ipc::Service>()
+    proc_shell::node_with_signals(SignalHandlingMode::Disabled)
         .map_err(ProbeError::ipc("creating the node"))
 }
 

@@ -88,9 +88,7 @@ pub fn listen(
     out: &str,
     until_task_end: bool,
 ) -> anyhow::Result<Seen> {
-    let node = NodeBuilder::new()
-        .create::<ipc::Service>()
-        .map_err(|e| anyhow!("iceoryx2 node: {e:?}"))?;
+    let node = proc_shell::node()?;
     // iceoryx2 installs its SIGINT/SIGTERM handler at the first wait: do it before `ready:`, so
     // a stop request that follows the ready line always ends the recording cleanly.
     if node.wait(Duration::ZERO).is_err() {

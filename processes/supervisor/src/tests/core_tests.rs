@@ -32,6 +32,7 @@ fn policy() -> Policy {
         max_restarts: 3,
         backoff_ns: vec![200 * MS, 500 * MS, S],
         grace_ns: 3 * S,
+        heartbeat: None,
     }
 }
 
@@ -577,4 +578,105 @@ fn backoff_table_repeats_its_last_entry() {
     assert_eq!(p.backoff_for(2), 500 * MS);
     assert_eq!(p.backoff_for(4), 2 * S);
     assert_eq!(p.backoff_for(9), 4 * S);
+}
+
+fn watched() -> Harness {
+    let mut h = Harness::new(false);
+    h.core = Core::new(
+        set(false),
+        Policy {
+            heartbeat: Some(HeartbeatPolicy {
+                timeout_ns: 2 * S,
+                grace_ns: 5 * S,
+            }),
+            ..policy()
+        },
+    );
+    h.launch_all();
+    h
+}
+
+fn beats(n: usize) -> Vec<Event> {
+    (0..n).map(|proc| Event::Beat { proc }).collect()
+}
+
+#[test]
+fn a_beating_set_is_left_alone_and_silence_within_the_grace_is_allowed() {
+    let mut h = watched();
+    let ready_ns = h.now_ns;
+    // No beat yet: silent within the grace (5 s after each ready, the first 3 ms earlier).
+    assert!(h.at(ready_ns + 4 * S, &[]).is_empty());
+    // Beats every 100 ms for a minute: nothing happens.
+    let mut t = ready_ns + 4 * S;
+    while t < ready_ns + 65 * S {
+        assert!(h.at(t, &beats(4)).is_empty(), "at {t}");
+        t += 100 * MS;
+    }
+}
+
+#[test]
+fn a_child_silent_past_the_timeout_is_killed_once_and_restarted() {
+    let mut h = watched();
+    let t0 = h.now_ns + 6 * S;
+    h.at(t0, &beats(4));
+    // Process 1 stops beating; the others go on. 2 s of silence is still allowed...
+    let others: Vec<Event> = [0, 2, 3].map(|proc| Event::Beat { proc }).to_vec();
+    assert!(h.at(t0 + 2 * S, &others).is_empty());
+    // ...a moment more is not.
+    let a = h.at(t0 + 2 * S + MS, &others);
+    assert_eq!(
+        a,
+        vec![Action::KillHung {
+            proc: 1,
+            silent_ns: 2 * S + MS
+        }]
+    );
+    // Killed once: no second kill while it dies.
+    assert!(h.at(t0 + 3 * S, &others).is_empty());
+    assert!(h.core.alive(1));
+    // Its exit (SIGKILL) is restarted like a crash, after the back-off.
+    let a = h.at(
+        t0 + 3 * S + MS,
+        &[Event::Exited {
+            proc: 1,
+            exit: Exit::Signal(libc::SIGKILL),
+        }],
+    );
+    assert!(matches!(
+        a.as_slice(),
+        [Action::RestartScheduled {
+            proc: 1,
+            restart: 1,
+            ..
+        }]
+    ));
+    let a = h.at(t0 + 3 * S + 201 * MS, &[]);
+    assert_eq!(spawns(&a), vec![1]);
+    // The new instance has its own grace: silent until ready, then 5 s.
+    let ready = t0 + 4 * S;
+    h.at(ready, &[Event::Ready { proc: 1 }]);
+    assert!(
+        h.at(ready + 5 * S, &[])
+            .iter()
+            .all(|a| !matches!(a, Action::KillHung { proc: 1, .. }))
+    );
+}
+
+#[test]
+fn a_child_that_never_beats_is_hung_after_the_grace_and_the_watch_can_be_off() {
+    let mut h = watched();
+    let ready_ns = h.now_ns;
+    let a = h.at(ready_ns + 5 * S + MS, &[]);
+    let hung: Vec<usize> = a
+        .iter()
+        .filter_map(|a| match a {
+            Action::KillHung { proc, .. } => Some(*proc),
+            _ => None,
+        })
+        .collect();
+    // Each process became ready 1 ms after the one before: the first ones are past the grace.
+    assert!(hung.contains(&0), "{a:?}");
+    let mut off = Harness::new(false);
+    off.launch_all();
+    assert!(off.at(off.now_ns + 600 * S, &[]).is_empty());
 }

@@ -20,6 +20,8 @@ const IDLE_NS: u64 = 1_000_000;
 /// What the bus thread needs.
 #[derive(Debug)]
 pub struct BusThread {
+    /// The set's services (the heartbeat's).
+    pub names: shared_types::services::ServiceNames,
     /// The core.
     pub bus: VirtualBus,
     /// The current pty (None during an outage).
@@ -75,7 +77,17 @@ impl BusThread {
         let mut outage_until: Option<u64> = None;
         let mut peer = false;
         let mut last_idle = 0u64;
+        // The bus is the cell's main loop (the servos the servo loop talks to): it beats, so a
+        // hung bus falls silent even while the other threads run.
+        let node = proc_shell::node_with_signals(iceoryx2::prelude::SignalHandlingMode::Disabled)
+            .context("bus thread")?;
+        let heartbeat =
+            proc_shell::Heartbeat::open(&node, &self.names, shared_types::ProcessKind::VirtualCell)
+                .context("bus thread")?;
+        let mut loops = 0u64;
         while !self.shutdown.load(Ordering::Relaxed) {
+            loops += 1;
+            heartbeat.tick(loops);
             if self.outages(monotonic_ns(), &mut outage_until)? {
                 pending.clear();
                 peer = false;

@@ -87,10 +87,7 @@ impl Ports {
         // iceoryx2's own SIGINT/SIGTERM handler stays off: signal-hook owns both signals for the
         // whole process (the bus and Arduino threads stop on its flag), and iceoryx2's handler,
         // installed lazily at a node's first termination check, would replace signal-hook's.
-        let node = NodeBuilder::new()
-            .signal_handling_mode(SignalHandlingMode::Disabled)
-            .create::<ipc::Service>()
-            .map_err(|e| anyhow!("creating the iceoryx2 node: {e:?}"))?;
+        let node = proc_shell::node_with_signals(SignalHandlingMode::Disabled)?;
         let kinect = services::SIM_KINECT_QOS;
         let service = kinect
             .apply(

@@ -319,6 +319,7 @@ pub fn run(args: &Args) -> Result<(), RunError> {
         ));
     }
     let bus = BusThread {
+        names: names.clone(),
         bus,
         pty: Some(dir.bus_pty),
         link: dir.bus_link.clone(),

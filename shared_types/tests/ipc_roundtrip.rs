@@ -9,7 +9,6 @@
 
 use core::fmt::Debug;
 
-use iceoryx2::node::NodeCreationFailure;
 use iceoryx2::port::update_connections::UpdateConnections;
 use iceoryx2::prelude::*;
 use shared_types::services::{self, Qos, ServiceNames};

@@ -150,7 +150,7 @@ impl HeartbeatReader {
     }
 
     /// The next valid beat received, if any (invalid ones are counted and skipped).
-    pub fn next(&mut self) -> Option<HeartbeatV1> {
+    pub fn next_beat(&mut self) -> Option<HeartbeatV1> {
         loop {
             match self.subscriber.receive() {
                 Ok(Some(sample)) => {
@@ -185,9 +185,9 @@ mod tests {
         // Within the period: no second beat.
         assert!(!hb.tick(2));
         assert!(hb.beat(3));
-        let a = reader.next().unwrap();
-        let b = reader.next().unwrap();
-        assert!(reader.next().is_none());
+        let a = reader.next_beat().unwrap();
+        let b = reader.next_beat().unwrap();
+        assert!(reader.next_beat().is_none());
         assert_eq!((a.seq, a.loops, b.seq, b.loops), (0, 1, 1, 3));
         assert_eq!(a.pid, std::process::id());
         assert_eq!(a.kind(), Ok(ProcessKind::Test));

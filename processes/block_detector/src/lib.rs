@@ -16,7 +16,6 @@ pub mod shell;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
-use iceoryx2::prelude::*;
 use rt_config::CellConfig;
 use shared_types::services::ServiceNames;
 use vision::{Calibration, ColorModel, DetectParams};

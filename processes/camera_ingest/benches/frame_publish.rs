@@ -9,7 +9,6 @@ use std::path::Path;
 
 use camera_ingest::{FilesSource, Source};
 use criterion::{Criterion, criterion_group, criterion_main};
-use iceoryx2::prelude::*;
 use shared_types::services::{self, ServiceNames};
 use shared_types::{CameraFrameV1, FrameSource};
 

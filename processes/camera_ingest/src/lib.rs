@@ -26,7 +26,6 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Duration;
 
-use iceoryx2::prelude::*;
 use rt_config::CellConfig;
 use shared_types::FrameSource;
 use shared_types::services::ServiceNames;

@@ -8,7 +8,6 @@ use std::process::{Command, Output, Stdio};
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
-use iceoryx2::prelude::*;
 use serde_json::Value;
 use shared_types::services::{ARM_STATE_QOS, ARM_STATUS_QOS, ServiceNames};
 use shared_types::{ArmMode, ArmStateV1, ArmStatusV1};

@@ -8,7 +8,6 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
-use iceoryx2::prelude::*;
 use render::{Block, CellGeometry, Renderer, Rig, Scene};
 use shared_types::services::{self, ServiceNames};
 use shared_types::{

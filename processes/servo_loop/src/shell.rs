@@ -195,7 +195,7 @@ impl Shell {
                 self.overruns += 1;
             }
             cycles += 1;
-            if cycles % beat_every == 0 {
+            if cycles.is_multiple_of(beat_every) {
                 self.ports.beat(cycles);
             }
         }

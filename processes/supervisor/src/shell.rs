@@ -162,7 +162,7 @@ impl Shell {
         // Beats are matched to the current instance by pid: an old instance's last beats, or
         // another process's on the namespace, count for nothing.
         let mut beat = vec![false; self.slots.len()];
-        while let Some(b) = self.watch.as_mut().and_then(|(r, _)| r.next()) {
+        while let Some(b) = self.watch.as_mut().and_then(|(r, _)| r.next_beat()) {
             if let Some(i) = self
                 .slots
                 .iter()

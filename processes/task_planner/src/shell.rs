@@ -132,7 +132,7 @@ pub fn run(args: &Args) -> Result<(), RunError> {
     let mut blocks = None;
     let mut plan_seq = 0u64;
     let mut last_status_ns = 0u64;
-    let mut heartbeat = proc_shell::Heartbeat::open(&node, &names, ProcessKind::TaskPlanner)
+    let heartbeat = proc_shell::Heartbeat::open(&node, &names, ProcessKind::TaskPlanner)
         .map_err(|e| RunError::Ipc(e.to_string()))?;
     let mut loops = 0u64;
     while node.wait(CYCLE).is_ok() {

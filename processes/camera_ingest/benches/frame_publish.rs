@@ -9,7 +9,6 @@ use std::path::Path;
 
 use camera_ingest::{FilesSource, Source};
 use criterion::{Criterion, criterion_group, criterion_main};
-use iceoryx2::prelude::*;
 use shared_types::services::{self, ServiceNames};
 use shared_types::{CameraFrameV1, FrameSource};
 
@@ -33,7 +32,7 @@ fn fill(frame: &mut CameraFrameV1, image: &CameraFrameV1) {
 
 fn publish(c: &mut Criterion) {
     let names = ServiceNames::isolated("camera-bench").unwrap();
-    let node = NodeBuilder::new().create::<ipc::Service>().unwrap();
+    let node = proc_shell::node().unwrap();
     let qos = services::CAMERA_FRAME_QOS;
     let service = qos
         .apply(

@@ -8,7 +8,6 @@ use std::collections::HashMap;
 use std::time::Duration;
 
 use common::{Frames, Proc, args};
-use iceoryx2::prelude::*;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use shared_types::services::{self, ServiceNames};
@@ -30,7 +29,7 @@ const MALFORMED_SEQ: u64 = 5;
 #[test]
 fn sim_kinect_frames_are_republished_with_their_pixels_gaps_and_rejects_counted() {
     let names = ServiceNames::isolated("camera-virtual").unwrap();
-    let node = NodeBuilder::new().create::<ipc::Service>().unwrap();
+    let node = proc_shell::node().unwrap();
     let qos = services::SIM_KINECT_QOS;
     let service = qos
         .apply(

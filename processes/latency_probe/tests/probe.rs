@@ -8,7 +8,6 @@ use std::process::{Command, Output, Stdio};
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
-use iceoryx2::prelude::*;
 use serde_json::Value;
 use shared_types::services::{ARM_STATE_QOS, ARM_STATUS_QOS, ServiceNames};
 use shared_types::{ArmMode, ArmStateV1, ArmStatusV2};
@@ -216,7 +215,7 @@ fn status(seq: u64) -> ArmStatusV2 {
 #[test]
 fn servo_reads_lateness_gaps_and_overruns_from_a_publisher() {
     let names = ServiceNames::isolated("latency-probe-servo").unwrap();
-    let node = NodeBuilder::new().create::<ipc::Service>().unwrap();
+    let node = proc_shell::node().unwrap();
     let state_service = ARM_STATE_QOS
         .apply(
             node.service_builder(names.arm_state())

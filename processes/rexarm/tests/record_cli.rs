@@ -8,7 +8,6 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
-use iceoryx2::prelude::*;
 use render::{Block, CellGeometry, Renderer, Rig, Scene};
 use shared_types::services::{self, ServiceNames};
 use shared_types::{
@@ -108,7 +107,7 @@ fn a_recording_ended_by_sigint_writes_the_csv_and_the_pictures() {
         .unwrap();
     wait_for(&log, "ready:", &mut child);
 
-    let node = NodeBuilder::new().create::<ipc::Service>().unwrap();
+    let node = proc_shell::node().unwrap();
     let state_service = services::ARM_STATE_QOS
         .apply(
             node.service_builder(names.arm_state())
@@ -308,7 +307,7 @@ fn until_task_end_stops_by_itself_when_the_planner_is_done() {
         .spawn()
         .unwrap();
     wait_for(&log, "ready:", &mut child);
-    let node = NodeBuilder::new().create::<ipc::Service>().unwrap();
+    let node = proc_shell::node().unwrap();
     let state_service = services::ARM_STATE_QOS
         .apply(
             node.service_builder(names.arm_state())

@@ -80,10 +80,8 @@ fn run(
     stop: &AtomicBool,
 ) {
     let setup = || -> Result<_, String> {
-        let node = NodeBuilder::new()
-            .signal_handling_mode(SignalHandlingMode::Disabled)
-            .create::<ipc::Service>()
-            .map_err(|e| format!("iceoryx2 node: {e:?}"))?;
+        let node = proc_shell::node_with_signals(SignalHandlingMode::Disabled)
+            .map_err(|e| format!("iceoryx2 node: {e}"))?;
         let name = names.arm_trajectory();
         let service = services::ARM_TRAJECTORY_QOS
             .apply(

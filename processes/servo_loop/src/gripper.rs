@@ -3,7 +3,13 @@
 //!
 //! Firmware contract (`docs/rexarm-cell.md`): `'1'` pump on, `'0'` off, `'?'` answers `'1'` or
 //! `'0'` and `'\n'`, any other byte is ignored, and the board prints `READY\n` after a reset
-//! (opening the port resets an Uno, and about 1.5 s of input is lost while it boots).
+//! (about 1.5 s of input is lost while it boots).
+//!
+//! An Uno resets when DTR rises: on the first open after power-up, and on every open after a
+//! close that dropped DTR, which Linux does when the port's termios has HUPCL set (the default
+//! of a USB serial port). The driver clears HUPCL on the port it opens, so closing it, or the
+//! servo loop dying, leaves DTR up and a restarted servo loop finds the pump as it was (it waits
+//! out `ready_timeout_ms` for a `READY` that does not come, then asks with `'?'`).
 //!
 //! The loop hands pump requests to [`Gripper::request`] (a bounded crossbeam channel,
 //! `try_send`: it never blocks) and collects [`GripperEvent`]s with [`Gripper::try_event`]. The
@@ -20,7 +26,9 @@ use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
 use crossbeam::channel::{self, Receiver, RecvTimeoutError, Sender, TrySendError};
-use serialport::SerialPort;
+use std::os::fd::AsRawFd as _;
+
+use serialport::{SerialPort, TTYPort};
 
 pub use crate::core::GripperEvent;
 
@@ -163,14 +171,16 @@ impl Driver {
         }
     }
 
-    fn open(&self) -> serialport::Result<Box<dyn SerialPort>> {
-        serialport::new(&self.settings.port, self.settings.baud)
+    fn open(&self) -> io::Result<TTYPort> {
+        let port = serialport::new(&self.settings.port, self.settings.baud)
             .timeout(self.settings.answer_timeout)
-            .open()
+            .open_native()?;
+        keep_dtr_on_close(&port)?;
+        Ok(port)
     }
 
     /// Talks to an open port until it fails or the driver stops.
-    fn serve(&mut self, port: Box<dyn SerialPort>) -> Result<(), Trouble> {
+    fn serve(&mut self, port: TTYPort) -> Result<(), Trouble> {
         let mut link = Link::new(port);
         let deadline = Instant::now() + self.settings.ready_timeout;
         match link.wait_for(deadline, &self.stop, |line| line == b"READY") {
@@ -217,6 +227,28 @@ impl Driver {
     }
 }
 
+/// Clears HUPCL in the port's termios, so that closing it (or the process dying) leaves DTR
+/// up and the next open does not reset the Arduino.
+pub fn keep_dtr_on_close(port: &TTYPort) -> io::Result<()> {
+    let fd = port.as_raw_fd();
+    let mut termios = std::mem::MaybeUninit::<libc::termios>::uninit();
+    // SAFETY: `fd` is the open port's descriptor for the call; `termios` has room for one.
+    if unsafe { libc::tcgetattr(fd, termios.as_mut_ptr()) } < 0 {
+        return Err(io::Error::last_os_error());
+    }
+    // SAFETY: tcgetattr succeeded, so it filled the struct.
+    let mut termios = unsafe { termios.assume_init() };
+    if termios.c_cflag & libc::HUPCL == 0 {
+        return Ok(());
+    }
+    termios.c_cflag &= !libc::HUPCL;
+    // SAFETY: as above; `termios` is the port's own termios with one flag changed.
+    if unsafe { libc::tcsetattr(fd, libc::TCSANOW, &termios) } < 0 {
+        return Err(io::Error::last_os_error());
+    }
+    Ok(())
+}
+
 /// What the board said to `'?'`.
 enum Answer {
     State(bool),
@@ -224,20 +256,85 @@ enum Answer {
     Nothing,
 }
 
-/// The port and a line buffer.
+/// The port and the board's lines.
 struct Link {
-    port: Box<dyn SerialPort>,
-    line: Vec<u8>,
+    port: TTYPort,
+    lines: LineReader,
 }
 
 /// Lines longer than this are garbage and dropped.
-const MAX_LINE: usize = 64;
+pub const MAX_LINE: usize = 64;
+
+/// Cuts the board's bytes into lines: `'\n'` ends one, a `'\r'` before it is dropped, and a line
+/// longer than [`MAX_LINE`] is garbage, dropped whole up to its `'\n'` (its tail is never taken
+/// for a line of its own). Holds at most [`MAX_LINE`] bytes and allocates only in [`new`](Self::new).
+#[derive(Debug, Clone)]
+pub struct LineReader {
+    line: Vec<u8>,
+    /// The line being read ran over [`MAX_LINE`]: drop bytes until its end.
+    overflowed: bool,
+    /// The last byte ended a line, handed out by [`push`](Self::push): start afresh.
+    complete: bool,
+}
+
+impl Default for LineReader {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl LineReader {
+    /// An empty reader.
+    pub fn new() -> Self {
+        Self {
+            line: Vec::with_capacity(MAX_LINE),
+            overflowed: false,
+            complete: false,
+        }
+    }
+
+    /// Takes one byte; when it ends a line, that line (without `"\n"` or a `'\r'` before it).
+    pub fn push(&mut self, byte: u8) -> Option<&[u8]> {
+        if self.complete {
+            self.line.clear();
+            self.complete = false;
+        }
+        match byte {
+            b'\n' if self.overflowed => {
+                self.overflowed = false;
+                self.line.clear();
+                None
+            }
+            b'\n' => {
+                self.complete = true;
+                Some(self.line.strip_suffix(b"\r").unwrap_or(&self.line))
+            }
+            _ if self.overflowed => None,
+            b if self.line.len() < MAX_LINE => {
+                self.line.push(b);
+                None
+            }
+            _ => {
+                self.overflowed = true;
+                self.line.clear();
+                None
+            }
+        }
+    }
+
+    /// Forgets a partly read line.
+    pub fn clear(&mut self) {
+        self.line.clear();
+        self.overflowed = false;
+        self.complete = false;
+    }
+}
 
 impl Link {
-    fn new(port: Box<dyn SerialPort>) -> Self {
+    fn new(port: TTYPort) -> Self {
         Self {
             port,
-            line: Vec::with_capacity(MAX_LINE),
+            lines: LineReader::new(),
         }
     }
 
@@ -247,7 +344,7 @@ impl Link {
     }
 
     fn query(&mut self, timeout: Duration, stop: &AtomicBool) -> io::Result<Answer> {
-        self.line.clear();
+        self.lines.clear();
         self.send(b'?')?;
         let mut answer = Answer::Nothing;
         self.wait_for(Instant::now() + timeout, stop, |line| match line {
@@ -287,17 +384,10 @@ impl Link {
                 Err(e) if e.kind() == io::ErrorKind::TimedOut => continue,
                 Err(e) => return Err(e),
             }
-            match byte[0] {
-                b'\n' => {
-                    let line = self.line.strip_suffix(b"\r").unwrap_or(&self.line);
-                    let taken = accept(line);
-                    self.line.clear();
-                    if taken {
-                        return Ok(true);
-                    }
-                }
-                b if self.line.len() < MAX_LINE => self.line.push(b),
-                _ => self.line.clear(),
+            if let Some(line) = self.lines.push(byte[0])
+                && accept(line)
+            {
+                return Ok(true);
             }
         }
     }

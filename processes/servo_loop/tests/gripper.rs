@@ -21,7 +21,8 @@ struct Board {
     /// Bytes received.
     bytes: Arc<AtomicU32>,
     thread: Option<JoinHandle<()>>,
-    _slave: TTYPort,
+    /// The test's own slave descriptor: termios calls on it see the port the driver opened.
+    slave: TTYPort,
 }
 
 impl Board {
@@ -75,7 +76,7 @@ impl Board {
             reset,
             bytes,
             thread: Some(thread),
-            _slave: slave,
+            slave,
         }
     }
 }
@@ -200,4 +201,43 @@ fn a_missing_port_is_reported_and_retried() {
         .is_some(),
         "reported again on each retry"
     );
+}
+
+fn hupcl(port: &TTYPort) -> bool {
+    use std::os::fd::AsRawFd as _;
+    let mut t = std::mem::MaybeUninit::<libc::termios>::uninit();
+    // SAFETY: the port's descriptor is open; `t` has room for one termios.
+    assert_eq!(unsafe { libc::tcgetattr(port.as_raw_fd(), t.as_mut_ptr()) }, 0);
+    // SAFETY: tcgetattr succeeded.
+    unsafe { t.assume_init() }.c_cflag & libc::HUPCL != 0
+}
+
+fn set_hupcl(port: &TTYPort) {
+    use std::os::fd::AsRawFd as _;
+    let mut t = std::mem::MaybeUninit::<libc::termios>::uninit();
+    // SAFETY: as in `hupcl`.
+    assert_eq!(unsafe { libc::tcgetattr(port.as_raw_fd(), t.as_mut_ptr()) }, 0);
+    // SAFETY: tcgetattr succeeded.
+    let mut t = unsafe { t.assume_init() };
+    t.c_cflag |= libc::HUPCL;
+    // SAFETY: the port's descriptor is open; `t` is its termios with one flag changed.
+    assert_eq!(unsafe { libc::tcsetattr(port.as_raw_fd(), libc::TCSANOW, &t) }, 0);
+}
+
+#[test]
+fn the_driver_clears_hupcl_so_its_close_keeps_dtr_up() {
+    let board = Board::start(true, Duration::from_millis(20));
+    // As a USB serial port starts (a pty starts without it).
+    set_hupcl(&board.slave);
+    assert!(hupcl(&board.slave));
+    let gripper = Gripper::spawn(settings(&board.path)).unwrap();
+    assert!(
+        wait_for(&gripper, Duration::from_secs(2), |e| e
+            == GripperEvent::Ready)
+        .is_some()
+    );
+    assert!(!hupcl(&board.slave), "HUPCL still set on the open port");
+    // The driver gone (as a killed servo loop), the flag stays cleared: no DTR drop.
+    drop(gripper);
+    assert!(!hupcl(&board.slave), "HUPCL set again on close");
 }

@@ -89,7 +89,8 @@ pub struct GripperConfig {
     pub port: String,
     /// Baud rate of the Arduino's sketch.
     pub baud: u32,
-    /// How long to wait for `READY\n` after opening the port (which resets an Uno), ms.
+    /// How long to wait for `READY\n` after opening the port (which resets an Uno on the first
+    /// open; the driver clears HUPCL, so its later opens find the board running), ms.
     pub ready_timeout_ms: u32,
     /// How long to wait for the answer to `'?'`, ms.
     pub answer_timeout_ms: u32,

@@ -1,7 +1,11 @@
 //! The gripper's Arduino: the firmware contract of `rexarm-cell.md`, pure (times come in).
 //!
-//! - Opening the port resets the board (an Uno's DTR line): the pump stops, input is lost while
-//!   it boots, then it prints `READY\n`.
+//! - Opening the port resets the board when DTR rises (an Uno's auto-reset): the pump stops,
+//!   input is lost while it boots, then it prints `READY\n`. DTR rises on the first open after
+//!   power-up, and on an open after a close that dropped it, which Linux does when the port's
+//!   termios has HUPCL set (the default of a USB serial port). A driver that clears HUPCL
+//!   leaves DTR up when it closes (or dies), so its next open finds the board running, pump and
+//!   all.
 //! - `'1'` turns the pump on, `'0'` off (the state changes only when the command differs from it);
 //!   `'?'` answers `'1'` or `'0'` and `'\n'`; any other byte is ignored.
 //! - Releasing is slow: the cup holds a block for the release delay after the pump stops.
@@ -28,6 +32,9 @@ pub struct VirtualArduino {
     /// When the pump last stopped, ns.
     pump_off_since_ns: Option<u64>,
     lost_bytes: u64,
+    /// DTR is down, so the next open raises it and resets the board: never opened since
+    /// power-up, or the last close had HUPCL set.
+    reset_on_open: bool,
 }
 
 /// The board's reply text.
@@ -43,18 +50,33 @@ impl VirtualArduino {
             pump_on: false,
             pump_off_since_ns: None,
             lost_bytes: 0,
+            reset_on_open: true,
         }
     }
 
-    /// The port was opened at `now_ns`: the board resets (pump off) and boots.
-    pub fn port_opened(&mut self, now_ns: u64) {
+    /// The port was opened at `now_ns` (by a first opener). If DTR was down (the first open, or
+    /// the last close had HUPCL set) the board resets (pump off) and boots, and this returns
+    /// `true`; otherwise it keeps running as it was.
+    pub fn port_opened(&mut self, now_ns: u64) -> bool {
+        if !self.reset_on_open {
+            return false;
+        }
+        self.reset_on_open = false;
         if self.pump_on {
             self.pump_off_since_ns = Some(now_ns);
         }
         self.pump_on = false;
         self.phase = Phase::Booting {
-            ready_at_ns: now_ns + self.boot_ns,
+            ready_at_ns: now_ns.saturating_add(self.boot_ns),
         };
+        true
+    }
+
+    /// The last opener closed the port, with the port's termios flag HUPCL as `hupcl`: set, the
+    /// close drops DTR and the next open resets the board; clear, DTR stays up and it does not.
+    /// The board itself runs on either way.
+    pub fn port_closed(&mut self, hupcl: bool) {
+        self.reset_on_open = hupcl;
     }
 
     /// Bytes from the host at `now_ns`; the board's answers are appended to `out`. Bytes that
@@ -115,7 +137,7 @@ impl VirtualArduino {
         self.pump_on
             || self
                 .pump_off_since_ns
-                .is_some_and(|t| now_ns < t + self.release_delay_ns)
+                .is_some_and(|t| now_ns < t.saturating_add(self.release_delay_ns))
     }
 
     /// When the cup lets go after the pump stopped (the stop plus the release delay), ns;
@@ -126,7 +148,8 @@ impl VirtualArduino {
         if self.pump_on {
             return None;
         }
-        self.pump_off_since_ns.map(|t| t + self.release_delay_ns)
+        self.pump_off_since_ns
+            .map(|t| t.saturating_add(self.release_delay_ns))
     }
 
     /// Bytes lost while booting.
@@ -179,9 +202,136 @@ mod tests {
         a.receive(300 * MS, b"0", &mut out);
         assert!(!a.cup_holds(550 * MS));
         assert!(out.is_empty());
-        // Opening the port resets the board, which stops the pump.
+        // The first open resets the board, which stops the pump.
         a.receive(600 * MS, b"1", &mut out);
-        a.port_opened(700 * MS);
+        assert!(a.port_opened(700 * MS));
         assert!(!a.pump_on() && a.cup_holds(1049 * MS) && !a.cup_holds(1050 * MS));
+    }
+
+    /// A board opened once, booted, pump on.
+    fn running_with_the_pump_on() -> VirtualArduino {
+        let mut a = VirtualArduino::new(1500, 350);
+        let mut out = Vec::new();
+        assert!(a.port_opened(0));
+        a.poll(1500 * MS, &mut out);
+        a.receive(1600 * MS, b"1?", &mut out);
+        assert_eq!(out, b"READY\n1\n");
+        a
+    }
+
+    #[test]
+    fn an_open_after_a_close_with_hupcl_resets_the_board() {
+        let mut a = running_with_the_pump_on();
+        a.port_closed(true);
+        // Closing alone changes nothing: DTR falling does not reset an Uno, rising does.
+        assert!(a.pump_on() && a.phase() == Phase::Running);
+        assert!(a.port_opened(2000 * MS));
+        assert!(!a.pump_on());
+        assert_eq!(a.phase(), Phase::Booting { ready_at_ns: 3500 * MS });
+        assert_eq!(a.cup_release_ns(), Some(2350 * MS));
+    }
+
+    #[test]
+    fn an_open_after_a_close_without_hupcl_finds_the_pump_as_it_was() {
+        let mut a = running_with_the_pump_on();
+        a.port_closed(false);
+        assert!(!a.port_opened(2000 * MS), "DTR stayed up: no reset");
+        assert!(a.pump_on() && a.phase() == Phase::Running);
+        let mut out = Vec::new();
+        a.receive(2001 * MS, b"?", &mut out);
+        assert_eq!(out, b"1\n", "answers at once: nothing is lost to a boot");
+        // Again and again (a servo loop killed and restarted), then one close with HUPCL.
+        for i in 0..3 {
+            a.port_closed(false);
+            assert!(!a.port_opened((3000 + i) * MS));
+        }
+        a.port_closed(true);
+        assert!(a.port_opened(4000 * MS) && !a.pump_on());
+    }
+
+    /// One thing that can happen to the board.
+    #[derive(Debug, Clone)]
+    enum Event {
+        Bytes(u64, Vec<u8>),
+        Poll(u64),
+        Open(u64),
+        Close(bool),
+    }
+
+    fn time() -> impl proptest::strategy::Strategy<Value = u64> {
+        use proptest::prelude::*;
+        prop_oneof![0..5_000 * MS, Just(u64::MAX), any::<u64>()]
+    }
+
+    fn event() -> impl proptest::strategy::Strategy<Value = Event> {
+        use proptest::prelude::*;
+        let byte = prop_oneof![
+            4 => proptest::sample::select(&b"01?\n\r"[..]),
+            1 => any::<u8>()
+        ];
+        prop_oneof![
+            4 => (time(), proptest::collection::vec(byte, 0..40))
+                .prop_map(|(t, b)| Event::Bytes(t, b)),
+            1 => time().prop_map(Event::Poll),
+            1 => time().prop_map(Event::Open),
+            1 => proptest::bool::ANY.prop_map(Event::Close),
+        ]
+    }
+
+    proptest::proptest! {
+        #![proptest_config(proptest::test_runner::Config {
+            cases: 2_000,
+            failure_persistence: None,
+            rng_algorithm: proptest::test_runner::RngAlgorithm::ChaCha,
+            ..proptest::test_runner::Config::default()
+        })]
+
+        /// The command parser on hostile input (any bytes, at any time, with opens and closes
+        /// in between, times up to `u64::MAX`): no panic; booting, it says nothing and its pump
+        /// stays off; running, it does what the contract says byte by byte, `READY` aside.
+        #[test]
+        fn any_bytes_at_any_time_are_obeyed_or_ignored(
+            events in proptest::collection::vec(event(), 0..60),
+        ) {
+            let mut a = VirtualArduino::new(1500, 350);
+            let mut out = Vec::new();
+            for event in events {
+                out.clear();
+                match event {
+                    Event::Bytes(t, bytes) => {
+                        let mut pump = a.pump_on();
+                        a.receive(t, &bytes, &mut out);
+                        let said = out.strip_prefix(READY).unwrap_or(&out);
+                        if a.phase() == Phase::Running {
+                            // The firmware contract, byte by byte, as the reference.
+                            let mut want = Vec::new();
+                            for &b in &bytes {
+                                match b {
+                                    b'1' => pump = true,
+                                    b'0' => pump = false,
+                                    b'?' => want.extend_from_slice(if pump { b"1\n" } else { b"0\n" }),
+                                    _ => {}
+                                }
+                            }
+                            proptest::prop_assert_eq!(said, &want[..]);
+                        } else {
+                            proptest::prop_assert!(out.is_empty(), "booting, said {out:?}");
+                        }
+                        proptest::prop_assert_eq!(a.pump_on(), pump);
+                    }
+                    Event::Poll(t) => {
+                        a.poll(t, &mut out);
+                        proptest::prop_assert!(out.is_empty() || out == READY);
+                    }
+                    Event::Open(t) => {
+                        let _ = a.port_opened(t);
+                    }
+                    Event::Close(hupcl) => a.port_closed(hupcl),
+                }
+                if a.pump_on() {
+                    proptest::prop_assert_eq!(a.cup_release_ns(), None);
+                }
+            }
+        }
     }
 }

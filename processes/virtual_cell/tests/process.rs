@@ -174,13 +174,64 @@ fn the_arduino_says_ready_after_the_open_and_answers() {
     assert_eq!(read_line(&mut port), "1\n");
     port.write_all(b"0?").unwrap();
     assert_eq!(read_line(&mut port), "0\n");
-    // Reopening resets the board again, even at once.
+    // Reopening resets the board again, even at once: the port starts with HUPCL set, like a
+    // USB serial port, so the close dropped DTR.
     drop(port);
-    let mut port = serialport::new(&cell.ports.gripper, 115_200)
-        .timeout(Duration::from_millis(2000))
-        .open_native()
-        .unwrap();
+    let open = || {
+        serialport::new(&cell.ports.gripper, 115_200)
+            .timeout(Duration::from_millis(2000))
+            .open_native()
+            .unwrap()
+    };
+    let mut port = open();
+    assert!(hupcl(&port), "the gripper port starts with HUPCL set");
     assert_eq!(read_line(&mut port), "READY\n");
+    // With HUPCL cleared the close keeps DTR up: the next open finds the pump as it was,
+    // even when the reopen follows at once.
+    set_hupcl(&port, false);
+    port.write_all(b"1?").unwrap();
+    assert_eq!(read_line(&mut port), "1\n");
+    drop(port);
+    let mut port = open();
+    port.write_all(b"?").unwrap();
+    assert_eq!(read_line(&mut port), "1\n", "no reset, pump still on");
+    drop(port);
+    std::thread::sleep(Duration::from_millis(50));
+    let mut port = open();
+    port.write_all(b"?").unwrap();
+    assert_eq!(read_line(&mut port), "1\n", "no reset after a slow reopen either");
+    // Set again, the next close drops DTR and the open after it resets the board.
+    set_hupcl(&port, true);
+    drop(port);
+    let mut port = open();
+    assert_eq!(read_line(&mut port), "READY\n");
+    port.write_all(b"?").unwrap();
+    assert_eq!(read_line(&mut port), "0\n", "the reset stopped the pump");
+}
+
+fn termios(port: &serialport::TTYPort) -> libc::termios {
+    use std::os::fd::AsRawFd as _;
+    let mut t = std::mem::MaybeUninit::<libc::termios>::uninit();
+    // SAFETY: the port's descriptor is open; `t` has room for one termios.
+    assert_eq!(unsafe { libc::tcgetattr(port.as_raw_fd(), t.as_mut_ptr()) }, 0);
+    // SAFETY: tcgetattr succeeded.
+    unsafe { t.assume_init() }
+}
+
+fn hupcl(port: &serialport::TTYPort) -> bool {
+    termios(port).c_cflag & libc::HUPCL != 0
+}
+
+fn set_hupcl(port: &serialport::TTYPort, on: bool) {
+    use std::os::fd::AsRawFd as _;
+    let mut t = termios(port);
+    if on {
+        t.c_cflag |= libc::HUPCL;
+    } else {
+        t.c_cflag &= !libc::HUPCL;
+    }
+    // SAFETY: the port's descriptor is open; `t` is a valid termios.
+    assert_eq!(unsafe { libc::tcsetattr(port.as_raw_fd(), libc::TCSANOW, &t) }, 0);
 }
 
 fn read_line(port: &mut serialport::TTYPort) -> String {

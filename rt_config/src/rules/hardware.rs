@@ -119,8 +119,8 @@ pub(super) fn gripper(c: &Check<'_>, g: &GripperConfig) -> Result<(), ConfigErro
         "gripper.ready_timeout_ms",
         g.ready_timeout_ms,
         || {
-            "outside 1500..=30000 ms: opening the port resets an Uno, which then loses about \
-             1.5 s of input"
+            "outside 1500..=30000 ms: the first open of the port resets an Uno, which then \
+             loses about 1.5 s of input"
         },
     )?;
     c.int_within(

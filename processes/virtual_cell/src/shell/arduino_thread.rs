@@ -1,5 +1,14 @@
-//! The Arduino thread: watches the gripper pty for a driver opening it (the master stops reading
-//! EIO / hang-up: the board resets), feeds the [`VirtualArduino`] core, writes its answers.
+//! The Arduino thread: watches the gripper pty for a driver opening and closing it, feeds the
+//! [`VirtualArduino`] core, writes its answers.
+//!
+//! An open resets the board only when DTR rises: the first open, or one after a close with HUPCL
+//! set in the port's termios (which drops DTR on a real port). The thread reads HUPCL off the
+//! master side after a close: what the closer left, which the pty keeps. When a close and the
+//! next open come in one batch of events (a reopen within microseconds), the new opener may
+//! have changed the flag already, so the close counts as HUPCL set if either the flag now or
+//! the last value seen while the closer had the port (sampled every pass, at most [`POLL_NS`]
+//! apart) says so. Only a closer that sets the flag within that last pass and a new opener
+//! that clears it before the thread looks can fool this; a restart takes milliseconds.
 
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -7,7 +16,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use anyhow::Context as _;
 
 use super::Shared;
-use super::pty::{OpenWatch, Pty, Readiness, poll_fds};
+use super::pty::{OpenEvents, OpenWatch, Pty, Readiness, poll_fds};
 use super::time::monotonic_ns;
 use crate::arduino::VirtualArduino;
 
@@ -30,10 +39,51 @@ pub struct ArduinoThread {
     pub shared: Shared,
 }
 
+/// Opens and closes, told to the core in the order they happened.
+fn take_open_events(
+    arduino: &mut VirtualArduino,
+    pty: &Pty,
+    events: OpenEvents,
+    hupcl_while_open: bool,
+    now: u64,
+) -> anyhow::Result<()> {
+    let hupcl_now = || pty.hupcl().context("reading the gripper port's termios");
+    if events.closed_before_open {
+        // Reopened already: the closer's flag is the last one seen while it had the port, or
+        // what it left if it set the flag after that sample (the new opener keeps it until it
+        // changes it).
+        let hupcl = if events.fresh_open {
+            hupcl_while_open || hupcl_now()?
+        } else {
+            hupcl_now()?
+        };
+        arduino.port_closed(hupcl);
+        tracing::debug!(hupcl, "gripper port closed");
+    }
+    let opened = |arduino: &mut VirtualArduino| {
+        if arduino.port_opened(now) {
+            tracing::info!("gripper port opened: DTR rose, the Arduino resets");
+        } else {
+            tracing::info!("gripper port opened: DTR stayed up, the Arduino runs on");
+        }
+    };
+    if events.fresh_open {
+        opened(arduino);
+    }
+    if events.closed_after_open {
+        arduino.port_closed(hupcl_now()?);
+        if events.open_now {
+            opened(arduino);
+        }
+    }
+    Ok(())
+}
+
 impl ArduinoThread {
     /// Runs until shutdown.
     pub fn run(mut self) -> anyhow::Result<()> {
         let mut open = false;
+        let mut hupcl_while_open = true;
         let mut buf = [0u8; 256];
         let mut out: Vec<u8> = Vec::with_capacity(64);
         while !self.shutdown.load(Ordering::Relaxed) {
@@ -55,14 +105,20 @@ impl ArduinoThread {
                 .watch
                 .drain()
                 .context("reading the gripper port's open events")?;
-            if events.fresh_open {
-                self.arduino.port_opened(now);
-                tracing::info!("gripper port opened: the Arduino resets");
-            }
-            if open && !events.open_now {
-                tracing::debug!("gripper port closed");
-            }
+            take_open_events(
+                &mut self.arduino,
+                &self.pty,
+                events,
+                hupcl_while_open,
+                now,
+            )?;
             open = events.open_now;
+            if open {
+                hupcl_while_open = self
+                    .pty
+                    .hupcl()
+                    .context("reading the gripper port's termios")?;
+            }
             out.clear();
             if readable || (open && self.pty.wait(0)? == Readiness::Readable) {
                 let n = self

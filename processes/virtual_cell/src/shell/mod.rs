@@ -203,6 +203,11 @@ fn open_run_dir(run_dir: &Path) -> anyhow::Result<RunDir> {
     ]);
     let bus_pty = Pty::open().context("opening the servo bus pseudo-terminal")?;
     let gripper_pty = Pty::open().context("opening the gripper pseudo-terminal")?;
+    // A USB serial port starts with HUPCL set (a pty without): as on the real port, a driver
+    // that does not clear it resets the Arduino on every open.
+    gripper_pty
+        .set_hupcl(true)
+        .context("setting HUPCL on the gripper pseudo-terminal")?;
     link(&bus_link, bus_pty.slave_path())?;
     link(&gripper_link, gripper_pty.slave_path())?;
     // Watch for opens before ports.toml names the port: a driver may open it at once.

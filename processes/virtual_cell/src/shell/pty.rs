@@ -152,8 +152,13 @@ pub struct OpenWatch {
 /// What [`OpenWatch::drain`] found.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub struct OpenEvents {
-    /// Some open found the node closed (an Arduino resets on it).
+    /// Some open found the node closed (an Arduino resets on it, DTR permitting).
     pub fresh_open: bool,
+    /// Some close left the node with no opener before the first fresh open (or with none).
+    pub closed_before_open: bool,
+    /// Some close left the node with no opener after a fresh open (an opener that came and
+    /// went within one drain).
+    pub closed_after_open: bool,
     /// Whether any opener remains.
     pub open_now: bool,
 }
@@ -217,9 +222,16 @@ impl OpenWatch {
                     if self.opened == 0 {
                         events.fresh_open = true;
                     }
-                    self.opened += 1;
+                    self.opened = self.opened.saturating_add(1);
                 }
                 if mask & (libc::IN_CLOSE_WRITE | libc::IN_CLOSE_NOWRITE) != 0 {
+                    if self.opened == 1 {
+                        if events.fresh_open {
+                            events.closed_after_open = true;
+                        } else {
+                            events.closed_before_open = true;
+                        }
+                    }
                     self.opened = self.opened.saturating_sub(1);
                 }
                 at += 16 + len;
@@ -263,5 +275,40 @@ impl Pty {
     /// The master's descriptor, for `poll`.
     pub fn raw_fd(&self) -> std::os::fd::RawFd {
         self.master.as_raw_fd()
+    }
+
+    /// Whether the slave's termios has HUPCL set (hang up, which drops DTR on a real port, on
+    /// the last close). Termios calls on a pty master act on its slave's termios, which Linux
+    /// keeps across the slave's closes and opens while the master stays open: read between a
+    /// close and the next open, it is what the closer left.
+    pub fn hupcl(&self) -> io::Result<bool> {
+        Ok(self.termios()?.c_cflag & libc::HUPCL != 0)
+    }
+
+    /// Sets or clears HUPCL on the slave's termios. A pty slave starts without it, where a USB
+    /// serial port starts with it; the gripper's pty sets it so that a driver that leaves the
+    /// port as it found it sees the real port's behaviour.
+    pub fn set_hupcl(&self, on: bool) -> io::Result<()> {
+        let mut termios = self.termios()?;
+        if on {
+            termios.c_cflag |= libc::HUPCL;
+        } else {
+            termios.c_cflag &= !libc::HUPCL;
+        }
+        // SAFETY: the master's descriptor is open for the call; `termios` is a valid termios.
+        if unsafe { libc::tcsetattr(self.master.as_raw_fd(), libc::TCSANOW, &termios) } < 0 {
+            return Err(io::Error::last_os_error());
+        }
+        Ok(())
+    }
+
+    fn termios(&self) -> io::Result<libc::termios> {
+        let mut termios = std::mem::MaybeUninit::<libc::termios>::uninit();
+        // SAFETY: the master's descriptor is open for the call; `termios` has room for one.
+        if unsafe { libc::tcgetattr(self.master.as_raw_fd(), termios.as_mut_ptr()) } < 0 {
+            return Err(io::Error::last_os_error());
+        }
+        // SAFETY: tcgetattr succeeded, so it filled the struct.
+        Ok(unsafe { termios.assume_init() })
     }
 }

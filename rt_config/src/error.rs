@@ -81,10 +81,25 @@ impl ConfigError {
 
     /// A parse error of `text` (the file at `path`), located and, when possible, keyed.
     /// Read a config file's text, or an `Io` error naming it.
+    /// Text that is not UTF-8 is a `Parse` error at the first bad byte.
     pub(crate) fn read(path: &Path) -> Result<String, Self> {
-        std::fs::read_to_string(path).map_err(|source| ConfigError::Io {
+        let bytes = std::fs::read(path).map_err(|source| ConfigError::Io {
             path: path.to_path_buf(),
             source,
+        })?;
+        String::from_utf8(bytes).map_err(|e| {
+            let at = e.utf8_error().valid_up_to();
+            let bytes = e.as_bytes();
+            let before = std::str::from_utf8(bytes.get(..at).unwrap_or_default()).unwrap_or("");
+            ConfigError::Parse {
+                path: path.to_path_buf(),
+                location: Some(locate(before, before.len())),
+                key: None,
+                message: format!(
+                    "not UTF-8: byte 0x{:02X} at offset {at}",
+                    bytes.get(at).copied().unwrap_or(0)
+                ),
+            }
         })
     }
 

@@ -22,6 +22,7 @@
 mod arm;
 mod cell;
 mod error;
+pub mod hostile;
 mod ports;
 pub mod realtime;
 mod rules;

@@ -198,9 +198,12 @@ impl Calibration {
             return Err("extrinsic: rvec, tvec_mm not finite".into());
         }
         let pose = Pose::from_rvec(e.rvec, e.tvec_mm);
-        if pose.camera_centre_mm().z <= 0.0 {
+        // Finite first: a finite but huge rvec or tvec makes a NaN or infinite pose (the norm
+        // overflows), which `z <= 0` alone let through.
+        let z_mm = pose.camera_centre_mm().z;
+        if !z_mm.is_finite() || z_mm <= 0.0 {
             return Err(format!(
-                "extrinsic: the camera is {:.1} mm above the board; it must be above it (z > 0)",
+                "extrinsic: the camera is {:.1} mm above the board; it must be above it (finite z > 0)",
                 pose.camera_centre_mm().z
             ));
         }
@@ -222,10 +225,7 @@ impl Calibration {
 
     /// Loads and checks `config/calibration.toml` (or another path).
     pub fn load(path: &Path) -> Result<Self, VisionError> {
-        let text = std::fs::read_to_string(path).map_err(|e| VisionError::Io {
-            path: path.to_owned(),
-            reason: e.to_string(),
-        })?;
+        let text = crate::error::read_text(path)?;
         let file: CalibrationFile = toml::from_str(&text).map_err(|e| VisionError::BadFile {
             path: path.to_owned(),
             reason: e.to_string(),

@@ -287,10 +287,7 @@ impl ColorModel {
 
     /// Loads `config/colors.toml` (or another path).
     pub fn load(path: &Path) -> Result<Self, VisionError> {
-        let text = std::fs::read_to_string(path).map_err(|e| VisionError::Io {
-            path: path.to_owned(),
-            reason: e.to_string(),
-        })?;
+        let text = crate::error::read_text(path)?;
         let file: ColorModelFile = toml::from_str(&text).map_err(|e| VisionError::BadFile {
             path: path.to_owned(),
             reason: e.to_string(),

@@ -1,6 +1,6 @@
 //! The errors of the vision library: one enum, every variant names what went wrong and where.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 /// What went wrong in calibration, frame loading or detection.
 #[derive(Debug, thiserror::Error)]
@@ -102,4 +102,30 @@ impl<T> CvContext<T> for opencv::Result<T> {
             message: e.message,
         })
     }
+}
+
+/// Reads a TOML file's text: an `Io` error when it cannot be read, a `BadFile` error at the line
+/// and column of the first byte that is not UTF-8.
+pub(crate) fn read_text(path: &Path) -> Result<String, VisionError> {
+    let bytes = std::fs::read(path).map_err(|e| VisionError::Io {
+        path: path.to_owned(),
+        reason: e.to_string(),
+    })?;
+    String::from_utf8(bytes).map_err(|e| {
+        let at = e.utf8_error().valid_up_to();
+        let bytes = e.as_bytes();
+        let before = bytes.get(..at).unwrap_or_default();
+        let line = before.iter().filter(|&&b| b == b'\n').count() + 1;
+        let line_start = before.iter().rposition(|&b| b == b'\n').map_or(0, |i| i + 1);
+        let column = std::str::from_utf8(before.get(line_start..).unwrap_or_default())
+            .map_or(0, |s| s.chars().count())
+            + 1;
+        VisionError::BadFile {
+            path: path.to_owned(),
+            reason: format!(
+                "line {line}, column {column}: not UTF-8 (byte 0x{:02X} at offset {at})",
+                bytes.get(at).copied().unwrap_or(0)
+            ),
+        }
+    })
 }

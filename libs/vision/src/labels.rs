@@ -63,10 +63,7 @@ pub struct LabelFile {
 impl LabelFile {
     /// Loads and checks a label file (colour names, pixels inside the image).
     pub fn load(path: &Path) -> Result<Self, VisionError> {
-        let text = std::fs::read_to_string(path).map_err(|e| VisionError::Io {
-            path: path.to_owned(),
-            reason: e.to_string(),
-        })?;
+        let text = crate::error::read_text(path)?;
         let file: LabelFile = toml::from_str(&text).map_err(|e| VisionError::BadFile {
             path: path.to_owned(),
             reason: e.to_string(),

@@ -176,14 +176,23 @@ mod tests {
     #[test]
     fn each_mutation_changes_what_it_says() {
         assert_eq!(apply(TEXT, &Mutation::Truncate(5)), b"# c\n[");
-        assert_eq!(apply(TEXT, &Mutation::DeleteLine(2)), b"# c\n[a]\ny = \"s\" # note\n");
+        assert_eq!(
+            apply(TEXT, &Mutation::DeleteLine(2)),
+            b"# c\n[a]\ny = \"s\" # note\n"
+        );
         assert_eq!(
             apply(TEXT, &Mutation::DuplicateLine(1)),
             b"# c\n[a]\n[a]\nx = 1\ny = \"s\" # note\n"
         );
         let nan = HOSTILE_VALUES.iter().position(|v| *v == "nan").unwrap_or(0);
         assert_eq!(
-            apply(TEXT, &Mutation::SetValue { line: 1, value: nan }),
+            apply(
+                TEXT,
+                &Mutation::SetValue {
+                    line: 1,
+                    value: nan
+                }
+            ),
             b"# c\n[a]\nx = 1\ny = nan\n"
         );
         assert_eq!(assignment_key_at(TEXT, 1).as_deref(), Some("y"));

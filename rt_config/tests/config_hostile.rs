@@ -46,9 +46,14 @@ fn config() -> Config {
 fn names_the_place(error: &ConfigError, path: &Path) -> Result<(), TestCaseError> {
     let message = error.to_string();
     prop_assert_eq!(error.path(), path, "{}", message);
-    prop_assert!(message.starts_with(&path.display().to_string()), "{message}");
+    prop_assert!(
+        message.starts_with(&path.display().to_string()),
+        "{message}"
+    );
     match error {
-        ConfigError::Io { .. } => prop_assert!(false, "an I/O error for a readable file: {message}"),
+        ConfigError::Io { .. } => {
+            prop_assert!(false, "an I/O error for a readable file: {message}")
+        }
         ConfigError::Parse { location, key, .. } => {
             prop_assert!(location.is_some() || key.is_some(), "no place: {message}")
         }
@@ -127,7 +132,8 @@ fn text_that_is_not_utf8_is_located() {
     std::fs::write(&path, &bytes).unwrap();
     let e = CellConfig::load(&path).unwrap_err();
     assert!(
-        e.to_string().contains("cell.toml:3:3: not UTF-8: byte 0xFF"),
+        e.to_string()
+            .contains("cell.toml:3:3: not UTF-8: byte 0xFF"),
         "{e}"
     );
 }

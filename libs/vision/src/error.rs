@@ -116,7 +116,10 @@ pub(crate) fn read_text(path: &Path) -> Result<String, VisionError> {
         let bytes = e.as_bytes();
         let before = bytes.get(..at).unwrap_or_default();
         let line = before.iter().filter(|&&b| b == b'\n').count() + 1;
-        let line_start = before.iter().rposition(|&b| b == b'\n').map_or(0, |i| i + 1);
+        let line_start = before
+            .iter()
+            .rposition(|&b| b == b'\n')
+            .map_or(0, |i| i + 1);
         let column = std::str::from_utf8(before.get(line_start..).unwrap_or_default())
             .map_or(0, |s| s.chars().count())
             + 1;

@@ -111,13 +111,21 @@ const KEYS: &[&str] = &[
 /// The error names the file and a place in it.
 fn names_the_place(error: &VisionError, path: &Path) -> Result<(), TestCaseError> {
     let message = error.to_string();
-    let VisionError::BadFile { path: named, reason } = error else {
-        return Err(TestCaseError::fail(format!("not a BadFile error: {message}")));
+    let VisionError::BadFile {
+        path: named,
+        reason,
+    } = error
+    else {
+        return Err(TestCaseError::fail(format!(
+            "not a BadFile error: {message}"
+        )));
     };
     prop_assert_eq!(named.as_path(), path, "{}", message);
-    prop_assert!(message.starts_with(&path.display().to_string()), "{message}");
-    let located = reason.contains("line ")
-        || KEYS.iter().any(|k| reason.starts_with(k));
+    prop_assert!(
+        message.starts_with(&path.display().to_string()),
+        "{message}"
+    );
+    let located = reason.contains("line ") || KEYS.iter().any(|k| reason.starts_with(k));
     prop_assert!(located, "no place: {message}");
     Ok(())
 }

@@ -99,7 +99,13 @@ enum Fill {
 }
 
 fn fill() -> impl Strategy<Value = Fill> {
-    let depth = prop_oneof![Just(0u16), Just(2047), Just(2048), Just(u16::MAX), 600u16..900];
+    let depth = prop_oneof![
+        Just(0u16),
+        Just(2047),
+        Just(2048),
+        Just(u16::MAX),
+        600u16..900
+    ];
     prop_oneof![
         Just(Fill::Noise),
         (any::<[u8; 3]>(), depth).prop_map(|(c, d)| Fill::Constant(c, d)),
@@ -131,7 +137,10 @@ fn paint(frame: &mut CameraFrameV1, fill: Fill, seed: u64) {
             frame.depth_raw.fill(714);
             for _ in 0..n {
                 let (w, h) = (1 + rng.next() as usize % 80, 1 + rng.next() as usize % 80);
-                let (x0, y0) = (rng.next() as usize % FRAME_WIDTH, rng.next() as usize % FRAME_HEIGHT);
+                let (x0, y0) = (
+                    rng.next() as usize % FRAME_WIDTH,
+                    rng.next() as usize % FRAME_HEIGHT,
+                );
                 let c = [rng.next() as u8, rng.next() as u8, rng.next() as u8];
                 let d = match rng.next() % 4 {
                     0 => 2047,
@@ -229,9 +238,13 @@ fn the_detector_runs_on_these_frames_rather_than_refusing_them() {
     let (mut finder, cal) = (finder(), calibration());
     let mut frame = CameraFrameV1::new_boxed(1, 0, FrameSource::Recording);
     let mut detected = 0;
-    for (i, fill) in [Fill::Patches(30), Fill::Noise, Fill::Constant([90, 90, 90], 714)]
-        .into_iter()
-        .enumerate()
+    for (i, fill) in [
+        Fill::Patches(30),
+        Fill::Noise,
+        Fill::Constant([90, 90, 90], 714),
+    ]
+    .into_iter()
+    .enumerate()
     {
         paint(&mut frame, fill, 7 + i as u64);
         let mut out = BlockDetectionsV1::default();

@@ -18,7 +18,11 @@ fn shipped() -> (Vec<u8>, Vec<u8>) {
         *b = (i / 7 % 251) as u8;
     }
     for (i, d) in frame.depth_raw.iter_mut().enumerate() {
-        *d = if i % 97 == 0 { 2047 } else { 600 + (i % 300) as u16 };
+        *d = if i % 97 == 0 {
+            2047
+        } else {
+            600 + (i % 300) as u16
+        };
     }
     let dir = tempfile::tempdir().unwrap();
     let (rgb, depth) = (dir.path().join("rgb.png"), dir.path().join("depth.png"));
@@ -53,12 +57,18 @@ fn check(rgb: &[u8], depth: &[u8]) -> Result<(), TestCaseError> {
     FRAME.with_borrow_mut(|frame| -> Result<(), TestCaseError> {
         if let Err(e) = read_rgb_into(&rgb_path, frame) {
             let message = e.to_string();
-            prop_assert!(message.starts_with(&rgb_path.display().to_string()), "{message}");
+            prop_assert!(
+                message.starts_with(&rgb_path.display().to_string()),
+                "{message}"
+            );
         }
         for format in [None, Some(DepthFormat::Raw11), Some(DepthFormat::Armlab16)] {
             if let Err(e) = read_depth_into(&depth_path, format, frame, &mut Vec::new()) {
                 let message = e.to_string();
-                prop_assert!(message.starts_with(&depth_path.display().to_string()), "{message}");
+                prop_assert!(
+                    message.starts_with(&depth_path.display().to_string()),
+                    "{message}"
+                );
             }
         }
         Ok(())

@@ -207,7 +207,10 @@ fn hupcl(port: &TTYPort) -> bool {
     use std::os::fd::AsRawFd as _;
     let mut t = std::mem::MaybeUninit::<libc::termios>::uninit();
     // SAFETY: the port's descriptor is open; `t` has room for one termios.
-    assert_eq!(unsafe { libc::tcgetattr(port.as_raw_fd(), t.as_mut_ptr()) }, 0);
+    assert_eq!(
+        unsafe { libc::tcgetattr(port.as_raw_fd(), t.as_mut_ptr()) },
+        0
+    );
     // SAFETY: tcgetattr succeeded.
     unsafe { t.assume_init() }.c_cflag & libc::HUPCL != 0
 }
@@ -216,12 +219,18 @@ fn set_hupcl(port: &TTYPort) {
     use std::os::fd::AsRawFd as _;
     let mut t = std::mem::MaybeUninit::<libc::termios>::uninit();
     // SAFETY: as in `hupcl`.
-    assert_eq!(unsafe { libc::tcgetattr(port.as_raw_fd(), t.as_mut_ptr()) }, 0);
+    assert_eq!(
+        unsafe { libc::tcgetattr(port.as_raw_fd(), t.as_mut_ptr()) },
+        0
+    );
     // SAFETY: tcgetattr succeeded.
     let mut t = unsafe { t.assume_init() };
     t.c_cflag |= libc::HUPCL;
     // SAFETY: the port's descriptor is open; `t` is its termios with one flag changed.
-    assert_eq!(unsafe { libc::tcsetattr(port.as_raw_fd(), libc::TCSANOW, &t) }, 0);
+    assert_eq!(
+        unsafe { libc::tcsetattr(port.as_raw_fd(), libc::TCSANOW, &t) },
+        0
+    );
 }
 
 #[test]

@@ -227,7 +227,12 @@ mod tests {
         assert!(a.pump_on() && a.phase() == Phase::Running);
         assert!(a.port_opened(2000 * MS));
         assert!(!a.pump_on());
-        assert_eq!(a.phase(), Phase::Booting { ready_at_ns: 3500 * MS });
+        assert_eq!(
+            a.phase(),
+            Phase::Booting {
+                ready_at_ns: 3500 * MS
+            }
+        );
         assert_eq!(a.cup_release_ns(), Some(2350 * MS));
     }
 

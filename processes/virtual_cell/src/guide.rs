@@ -74,6 +74,19 @@ pub enum GuideError {
         /// The previous pose's time.
         previous_ms: u64,
     },
+    /// A time too late for nanoseconds in a `u64` (some 584 years).
+    #[error(
+        "{}: pose[{index}].t_ms = {t_ms}: more than {} ms",
+        path.display(), u64::MAX / 1_000_000
+    )]
+    TooLate {
+        /// The file.
+        path: PathBuf,
+        /// The pose's index.
+        index: usize,
+        /// Its time.
+        t_ms: u64,
+    },
     /// A joint angle outside the joint's limits (or not finite).
     #[error(
         "{}: pose[{index}].joints_deg[{joint}] = {value_deg}: outside the {name} joint's limits {min_deg}..{max_deg} deg",
@@ -146,8 +159,17 @@ impl Guide {
         }
         let mut poses = Vec::with_capacity(file.pose.len());
         for (index, pose) in file.pose.iter().enumerate() {
+            // A huge t_ms overflowed `t_ms * 1_000_000` here: a panic in a debug build, a
+            // wrapped (earlier) time in release.
+            let Some(t_ns) = pose.t_ms.checked_mul(1_000_000) else {
+                return Err(GuideError::TooLate {
+                    path,
+                    index,
+                    t_ms: pose.t_ms,
+                });
+            };
             if let Some(&(previous_ns, _)) = poses.last()
-                && pose.t_ms * 1_000_000 <= previous_ns
+                && t_ns <= previous_ns
             {
                 return Err(GuideError::NotIncreasing {
                     path,
@@ -177,10 +199,7 @@ impl Guide {
                     });
                 }
             }
-            poses.push((
-                pose.t_ms.saturating_mul(1_000_000),
-                deg.map(f64::to_radians),
-            ));
+            poses.push((t_ns, deg.map(f64::to_radians)));
         }
         Ok(Self { poses })
     }

@@ -199,7 +199,11 @@ fn the_arduino_says_ready_after_the_open_and_answers() {
     std::thread::sleep(Duration::from_millis(50));
     let mut port = open();
     port.write_all(b"?").unwrap();
-    assert_eq!(read_line(&mut port), "1\n", "no reset after a slow reopen either");
+    assert_eq!(
+        read_line(&mut port),
+        "1\n",
+        "no reset after a slow reopen either"
+    );
     // Set again, the next close drops DTR and the open after it resets the board.
     set_hupcl(&port, true);
     drop(port);
@@ -213,7 +217,10 @@ fn termios(port: &serialport::TTYPort) -> libc::termios {
     use std::os::fd::AsRawFd as _;
     let mut t = std::mem::MaybeUninit::<libc::termios>::uninit();
     // SAFETY: the port's descriptor is open; `t` has room for one termios.
-    assert_eq!(unsafe { libc::tcgetattr(port.as_raw_fd(), t.as_mut_ptr()) }, 0);
+    assert_eq!(
+        unsafe { libc::tcgetattr(port.as_raw_fd(), t.as_mut_ptr()) },
+        0
+    );
     // SAFETY: tcgetattr succeeded.
     unsafe { t.assume_init() }
 }
@@ -231,7 +238,10 @@ fn set_hupcl(port: &serialport::TTYPort, on: bool) {
         t.c_cflag &= !libc::HUPCL;
     }
     // SAFETY: the port's descriptor is open; `t` is a valid termios.
-    assert_eq!(unsafe { libc::tcsetattr(port.as_raw_fd(), libc::TCSANOW, &t) }, 0);
+    assert_eq!(
+        unsafe { libc::tcsetattr(port.as_raw_fd(), libc::TCSANOW, &t) },
+        0
+    );
 }
 
 fn read_line(port: &mut serialport::TTYPort) -> String {

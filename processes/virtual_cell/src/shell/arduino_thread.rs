@@ -105,13 +105,7 @@ impl ArduinoThread {
                 .watch
                 .drain()
                 .context("reading the gripper port's open events")?;
-            take_open_events(
-                &mut self.arduino,
-                &self.pty,
-                events,
-                hupcl_while_open,
-                now,
-            )?;
+            take_open_events(&mut self.arduino, &self.pty, events, hupcl_while_open, now)?;
             open = events.open_now;
             if open {
                 hupcl_while_open = self

@@ -10,7 +10,7 @@ use std::path::Path;
 
 use common::CELL_PATH;
 use proptest::prelude::*;
-use proptest::test_runner::{Config, RngAlgorithm};
+use proptest::test_runner::{Config, RngSeed};
 use rt_config::hostile::{HOSTILE_VALUES, Mutation, apply};
 use rt_config::{CellConfig, ConfigError, PortsFile};
 
@@ -37,7 +37,7 @@ fn config() -> Config {
     Config {
         cases: 1_000,
         failure_persistence: None,
-        rng_algorithm: RngAlgorithm::ChaCha,
+        rng_seed: RngSeed::Fixed(0x4057_11E5),
         ..Config::default()
     }
 }

@@ -9,7 +9,7 @@
 use std::path::Path;
 
 use proptest::prelude::*;
-use proptest::test_runner::{Config, RngAlgorithm};
+use proptest::test_runner::{Config, RngSeed};
 use rt_config::hostile::{HOSTILE_VALUES, Mutation, apply};
 use vision::calibration::{
     CALIBRATION_VERSION, DepthSection, ExtrinsicSection, HeightModel, IntrinsicsSection,
@@ -170,7 +170,7 @@ fn config(cases: u32) -> Config {
     Config {
         cases,
         failure_persistence: None,
-        rng_algorithm: RngAlgorithm::ChaCha,
+        rng_seed: RngSeed::Fixed(0x4057_11E5),
         ..Config::default()
     }
 }

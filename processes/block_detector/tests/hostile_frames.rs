@@ -7,7 +7,7 @@
 
 use block_detector::core::{BlockFinder, FrameError, frame_view};
 use proptest::prelude::*;
-use proptest::test_runner::{Config, RngAlgorithm};
+use proptest::test_runner::{Config, RngSeed};
 use shared_types::{BlockDetectionsV1, CameraFrameV1, FRAME_HEIGHT, FRAME_WIDTH, FrameSource};
 use vision::calibration::{
     CALIBRATION_VERSION, DepthSection, ExtrinsicSection, HeightModel, IntrinsicsSection,
@@ -163,7 +163,7 @@ proptest! {
     #![proptest_config(Config {
         cases: 2_000,
         failure_persistence: None,
-        rng_algorithm: RngAlgorithm::ChaCha,
+        rng_seed: RngSeed::Fixed(0x4057_11E5),
         ..Config::default()
     })]
 
@@ -197,7 +197,7 @@ proptest! {
     #![proptest_config(Config {
         cases: 24,
         failure_persistence: None,
-        rng_algorithm: RngAlgorithm::ChaCha,
+        rng_seed: RngSeed::Fixed(0x4057_11E5),
         ..Config::default()
     })]
 

@@ -7,7 +7,7 @@
 use camera_ingest::depth::DepthFormat;
 use camera_ingest::png_io::{read_depth_into, read_rgb_into, write_depth_raw11, write_rgb};
 use proptest::prelude::*;
-use proptest::test_runner::{Config, RngAlgorithm};
+use proptest::test_runner::{Config, RngSeed};
 use rt_config::hostile::{Mutation, apply};
 use shared_types::{CameraFrameV1, FrameSource};
 
@@ -79,7 +79,7 @@ proptest! {
     #![proptest_config(Config {
         cases: 300,
         failure_persistence: None,
-        rng_algorithm: RngAlgorithm::ChaCha,
+        rng_seed: RngSeed::Fixed(0x4057_11E5),
         ..Config::default()
     })]
 

@@ -4,7 +4,7 @@
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use proptest::prelude::*;
-use proptest::test_runner::{Config, RngAlgorithm};
+use proptest::test_runner::{Config, RngSeed};
 use servo_loop::gripper::{LineReader, MAX_LINE};
 
 /// The contract by other means: split on `'\n'`, keep the terminated lines of at most
@@ -47,7 +47,7 @@ proptest! {
     #![proptest_config(Config {
         cases: 2_000,
         failure_persistence: None,
-        rng_algorithm: RngAlgorithm::ChaCha,
+        rng_seed: RngSeed::Fixed(0x4057_11E5),
         ..Config::default()
     })]
 

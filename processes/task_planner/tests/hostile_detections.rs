@@ -6,7 +6,7 @@
 
 use kinematics::{grasp, ik};
 use proptest::prelude::*;
-use proptest::test_runner::{Config, RngAlgorithm};
+use proptest::test_runner::{Config, RngSeed};
 use shared_types::{ArmMode, ArmStateV1, ArmStatusV1, BlockDetectionsV1, BlockV1, MAX_BLOCKS};
 use task_planner::{Inputs, Planner, PlannerConfig, Task, Tuning};
 
@@ -89,7 +89,7 @@ proptest! {
     #![proptest_config(Config {
         cases: 512,
         failure_persistence: None,
-        rng_algorithm: RngAlgorithm::ChaCha,
+        rng_seed: RngSeed::Fixed(0x4057_11E5),
         ..Config::default()
     })]
 

@@ -287,7 +287,7 @@ mod tests {
         #![proptest_config(proptest::test_runner::Config {
             cases: 2_000,
             failure_persistence: None,
-            rng_algorithm: proptest::test_runner::RngAlgorithm::ChaCha,
+            rng_seed: proptest::test_runner::RngSeed::Fixed(0x4057_11E5),
             ..proptest::test_runner::Config::default()
         })]
 

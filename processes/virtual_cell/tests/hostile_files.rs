@@ -6,7 +6,7 @@
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use proptest::prelude::*;
-use proptest::test_runner::{Config, RngAlgorithm};
+use proptest::test_runner::{Config, RngSeed};
 use render::CellGeometry;
 use rt_config::hostile::{HOSTILE_VALUES, Mutation, apply};
 use virtual_cell::camera::load_scene_file;
@@ -67,7 +67,7 @@ proptest! {
     #![proptest_config(Config {
         cases: 1_000,
         failure_persistence: None,
-        rng_algorithm: RngAlgorithm::ChaCha,
+        rng_seed: RngSeed::Fixed(0x4057_11E5),
         ..Config::default()
     })]
 

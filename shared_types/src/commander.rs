@@ -7,7 +7,8 @@
 //! Pure: the caller passes the time and publishes what it returns.
 
 use crate::{
-    ArmCommandKind, ArmCommandV2, ArmStatusV2, COMMANDER_NAME_CAPACITY, GripperActionV2, WireText,
+    ArmCommandKind, ArmCommandV2, ArmMode, ArmStatusV2, COMMANDER_NAME_CAPACITY, GripperActionV2,
+    WireText, faults,
 };
 
 /// The lease a commander asks for by default, ms: a client that dies or hangs loses the arm
@@ -22,6 +23,7 @@ pub struct Commander {
     lease_ms: u32,
     seq: u64,
     last_claim_ns: Option<u64>,
+    last_resume_ns: Option<u64>,
 }
 
 impl Commander {
@@ -33,6 +35,7 @@ impl Commander {
             lease_ms,
             seq: 0,
             last_claim_ns: None,
+            last_resume_ns: None,
         }
     }
 
@@ -80,6 +83,26 @@ impl Commander {
         }
     }
 
+    /// A `Resume` when `status` shows the servo loop holding after a silent gripper whose board
+    /// answers again (faults `gripper-hold` and at most `deadline-missed`) and this commander
+    /// holds the lease: the one latched hold a client may clear by itself, since its cause is
+    /// gone and what the cup held is for the camera to find. At most every quarter lease.
+    pub fn resume_due(&mut self, now_ns: u64, status: &ArmStatusV2) -> Option<ArmCommandV2> {
+        let cleared = status.faults & !faults::DEADLINE_MISSED == faults::GRIPPER_HOLD;
+        if !(self.holds(status) && cleared && status.mode == ArmMode::Faulted.code()) {
+            return None;
+        }
+        let every_ns = u64::from(self.lease_ms) * 1_000_000 / 4;
+        if self
+            .last_resume_ns
+            .is_some_and(|t| now_ns.saturating_sub(t) < every_ns)
+        {
+            return None;
+        }
+        self.last_resume_ns = Some(now_ns);
+        Some(self.command(now_ns, ArmCommandKind::Resume))
+    }
+
     /// A `TakeLease` when one is due: the first call, then every quarter lease, so the lease
     /// never lapses while the commander is alive and is taken as soon as it is free.
     pub fn claim_due(&mut self, now_ns: u64) -> Option<ArmCommandV2> {
@@ -115,6 +138,37 @@ mod tests {
         status.lease_holder_id = 0x42;
         assert!(c.holds(&status));
         assert_eq!(c.gripper_action(9, true).validate(), Ok(()));
+    }
+
+    #[test]
+    fn a_gripper_hold_is_resumed_once_the_board_answers_and_nothing_else_is() {
+        let mut c = Commander::new(0x42, "planner", 1_000);
+        let mut status = ArmStatusV2 {
+            lease_holder_id: 0x42,
+            mode: ArmMode::Faulted.code(),
+            faults: faults::GRIPPER_HOLD | faults::GRIPPER_SILENT,
+            ..ArmStatusV2::default()
+        };
+        assert!(
+            c.resume_due(0, &status).is_none(),
+            "the board is still silent"
+        );
+        status.faults = faults::GRIPPER_HOLD | faults::DEADLINE_MISSED;
+        let resume = c.resume_due(0, &status).unwrap();
+        assert_eq!(resume.command(), Ok(ArmCommandKind::Resume));
+        assert!(c.resume_due(1, &status).is_none(), "not again at once");
+        assert!(c.resume_due(250_000_000, &status).is_some());
+        status.faults = faults::SERVO_SILENT[2] | faults::GRIPPER_HOLD;
+        assert!(
+            c.resume_due(900_000_000, &status).is_none(),
+            "a servo fault is the operator's"
+        );
+        status.faults = faults::GRIPPER_HOLD;
+        status.lease_holder_id = 7;
+        assert!(
+            c.resume_due(900_000_000, &status).is_none(),
+            "not the holder"
+        );
     }
 
     #[test]

@@ -23,6 +23,9 @@ pub mod faults {
     pub const DEADLINE_MISSED: u32 = 1 << 2;
     /// A joint stayed further from its goal than the configured tolerance (blocked, collided).
     pub const TRACKING_ERROR: u32 = 1 << 3;
+    /// The arm stopped and holds because the gripper went silent with the pump on (a block may
+    /// hang on the cup); the lease holder resumes once the board answers again.
+    pub const GRIPPER_HOLD: u32 = 1 << 4;
 
     /// First bit of [`SERVO_SILENT`].
     pub const SERVO_SILENT_SHIFT: u32 = 8;
@@ -40,6 +43,7 @@ pub mod faults {
         | GRIPPER_SILENT
         | DEADLINE_MISSED
         | TRACKING_ERROR
+        | GRIPPER_HOLD
         | (((1 << JOINT_COUNT) - 1) << SERVO_SILENT_SHIFT)
         | (((1 << JOINT_COUNT) - 1) << SERVO_ERROR_SHIFT);
 
@@ -62,6 +66,7 @@ pub mod faults {
             names[1] = "gripper-silent";
             names[2] = "deadline-missed";
             names[3] = "tracking-error";
+            names[4] = "gripper-hold";
             let silent = [
                 "servo-1-silent",
                 "servo-2-silent",
@@ -302,6 +307,7 @@ mod tests {
             faults::GRIPPER_SILENT,
             faults::DEADLINE_MISSED,
             faults::TRACKING_ERROR,
+            faults::GRIPPER_HOLD,
         ]
         .into_iter()
         .chain(faults::SERVO_SILENT)

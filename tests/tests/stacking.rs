@@ -139,6 +139,46 @@ fn killed_detector_and_planner_are_restarted_and_the_tower_is_finished() {
     eprintln!("after two SIGKILLs: {counts}");
 }
 
+#[test]
+fn killed_servo_loop_mid_carry_and_camera_are_restarted_and_the_tower_is_finished() {
+    let names = ServiceNames::isolated("stack-kill-loop").unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let seed = seed();
+    let mut set = SupervisedSet::start(
+        dir.path(),
+        names.namespace(),
+        &["--task", "stack", "--scene-seed", &seed],
+    );
+    set.wait_for_child_lines("task_planner", " placed: layer", 2, RUN_TIMEOUT);
+    // Mid-carry: the pick was verified and the carry sent.
+    let picked = set.count_child_lines("task_planner", " picked: gone from its place");
+    set.wait_for_child_lines(
+        "task_planner",
+        " picked: gone from its place",
+        picked + 1,
+        RUN_TIMEOUT,
+    );
+    std::thread::sleep(Duration::from_millis(300));
+    let servo_loop = set.pid_of("servo_loop").unwrap();
+    // SAFETY: SIGKILL to a pid the supervisor started for this test's set.
+    unsafe { libc::kill(servo_loop, libc::SIGKILL) };
+    set.wait_for_lines("restarting servo_loop (pid", 1, Duration::from_secs(30));
+
+    let placed = set.count_child_lines("task_planner", " placed: layer");
+    set.wait_for_child_lines("task_planner", " placed: layer", placed + 1, RUN_TIMEOUT);
+    let camera = set.pid_of("camera_ingest").unwrap();
+    // SAFETY: as above.
+    unsafe { libc::kill(camera, libc::SIGKILL) };
+    set.wait_for_lines("restarting camera_ingest (pid", 1, Duration::from_secs(30));
+
+    let code = set.wait_exit(RUN_TIMEOUT);
+    assert_eq!(code, Some(0), "the run did not end with the task done");
+    assert_summary_done(&set);
+    let counts = assert_truth_tower(&set);
+    assert_eq!(counts["dropped"].as_u64(), Some(0), "truth: {counts}");
+    eprintln!("after SIGKILL of the servo loop mid-carry and of the camera: {counts}");
+}
+
 /// The iceoryx2 services of `namespace` and the tokens their files are named by.
 fn services_of(namespace: &str) -> (Vec<String>, Vec<String>) {
     let prefix = format!("{namespace}/");

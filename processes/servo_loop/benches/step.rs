@@ -1,11 +1,13 @@
 //! The core's cost per cycle: `Core::step` holding and following a plan (decode one status,
-//! follow the lookahead, encode the SYNC_WRITE and the READ, fill the samples).
+//! follow the lookahead, encode the SYNC_WRITE and the READ, fill the samples), and the motion
+//! check's: the checker thread's whole check of a 20- and a 64-knot plan, and the cycle's
+//! admission of a checked plan.
 #![allow(clippy::unwrap_used, clippy::expect_used, missing_docs)]
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use dynamixel::proto1::{Status, StatusErrors};
-use servo_loop::core::{BusRx, Core, CoreConfig, CoreOptions, Inputs};
-use shared_types::{KnotV1, TrajectoryV2};
+use servo_loop::core::{BusRx, Core, CoreConfig, CoreOptions, Inputs, PlanChecker, Verdict};
+use shared_types::{ArmCommandKind, ArmCommandV2, KnotV1, MAX_KNOTS, TrajectoryV2};
 
 const MS: u64 = 1_000_000;
 
@@ -48,6 +50,17 @@ fn bench(c: &mut Criterion) {
         now += MS;
         step(&mut core, now, None);
     }
+    // The bench is the lease holder (commander 7).
+    let lease =
+        ArmCommandV2::new(1, now, (7, "bench"), ArmCommandKind::TakeLease).with_lease_ms(10_000);
+    now += MS;
+    core.step(
+        now,
+        &Inputs {
+            commands: &[lease],
+            ..Inputs::bus_only(BusRx::Up(&[]))
+        },
+    );
     c.bench_function("Core::step, holding", |b| {
         b.iter(|| {
             now += MS;
@@ -56,6 +69,7 @@ fn bench(c: &mut Criterion) {
     });
     let mut plan = TrajectoryV2 {
         plan_id: 1,
+        commander_id: 7,
         scaling: 1,
         ..TrajectoryV2::default()
     };
@@ -66,6 +80,11 @@ fn bench(c: &mut Criterion) {
     }
     plan.stamp_ns = now;
     step(&mut core, now, Some(&plan));
+    assert_eq!(
+        core.plan().map(|p| p.knots().len()),
+        Some(20),
+        "the plan is taken"
+    );
     c.bench_function("Core::step, following a 20-knot plan", |b| {
         b.iter(|| {
             // Stay inside the plan's 19 s.
@@ -73,11 +92,51 @@ fn bench(c: &mut Criterion) {
             step(&mut core, now, None);
         });
     });
-    c.bench_function("accept a 20-knot plan (validate + build)", |b| {
+    // The whole check inline, as lockstep runs it: wire, stamps, peaks, the sampled path.
+    c.bench_function(
+        "accept a 20-knot plan inline (the whole check + admit)",
+        |b| {
+            b.iter(|| {
+                now += 10_000;
+                plan.stamp_ns = now;
+                plan.plan_id += 1;
+                step(&mut core, now, Some(&plan));
+            });
+        },
+    );
+    // The process's split: the checker thread's part, and the loop's admission of its verdict.
+    let mut checker = PlanChecker::new(core.config().limits.clone()).unwrap();
+    let mut long = TrajectoryV2 {
+        plan_id: 1,
+        commander_id: 7,
+        scaling: 1,
+        ..TrajectoryV2::default()
+    };
+    for i in 0..MAX_KNOTS as u64 {
+        let q = if i % 2 == 0 { 0.0 } else { 0.4 };
+        long.push_knot(KnotV1::new(i * 1_000 * MS, [q; 6], false))
+            .unwrap();
+    }
+    long.stamp_ns = now;
+    assert!(matches!(checker.check(&long, now), Verdict::Passed(_)));
+    c.bench_function("PlanChecker::check, 64-knot plan (checker thread)", |b| {
+        b.iter(|| checker.check(&long, now));
+    });
+    c.bench_function("PlanChecker::check, 20-knot plan", |b| {
+        b.iter(|| checker.check(&plan, now));
+    });
+    // A new id each time (ids must rise), so the check runs too: subtract the bench above.
+    c.bench_function("check a 20-knot plan, then Core::step admitting it", |b| {
         b.iter(|| {
             now += 10_000;
             plan.stamp_ns = now;
-            step(&mut core, now, Some(&plan));
+            plan.plan_id += 1;
+            let verdict = checker.check(&plan, now);
+            let inputs = Inputs {
+                verdicts: core::slice::from_ref(&verdict),
+                ..Inputs::bus_only(BusRx::Up(&[]))
+            };
+            core.step(now, &inputs);
         });
     });
 }

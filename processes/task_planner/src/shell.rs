@@ -152,6 +152,15 @@ pub fn run(args: &Args) -> Result<(), RunError> {
         if let Some(claim) = commander.claim_due(now_ns) {
             send(&command_pub, claim, names.arm_command())?;
         }
+        // A hold after a silent gripper whose board answers again: resume, and the planner
+        // finds what the cup held with the camera (the arm stopped mid-motion; it verifies).
+        if let Some(resume) = status
+            .as_ref()
+            .and_then(|s| commander.resume_due(now_ns, s))
+        {
+            tracing::warn!("the gripper answers again: resuming the arm");
+            send(&command_pub, resume, names.arm_command())?;
+        }
         // Without the lease the arm is not ours: the planner waits as for an absent arm.
         let holds = status.as_ref().is_some_and(|s| commander.holds(s));
         if !holds && status.is_some() && !lease_wait_logged {

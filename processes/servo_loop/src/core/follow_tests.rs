@@ -276,7 +276,12 @@ fn pump_flags_fire_at_their_knots_and_actions_outside_plans() {
         ..Inputs::bus_only(BusRx::Up(&[]))
     };
     let out = rig.core.step(rig.now_ns, &inputs);
-    assert_eq!(out.status.faults, shared_types::faults::GRIPPER_SILENT);
+    // The pump is on: a silent board latches the gripper hold too.
+    assert_eq!(
+        out.status.faults,
+        shared_types::faults::GRIPPER_SILENT | shared_types::faults::GRIPPER_HOLD
+    );
+    assert_eq!(out.state.mode(), Ok(ArmMode::Faulted));
     assert_eq!(out.state.pump_confirmed, shared_types::PUMP_UNKNOWN);
 }
 

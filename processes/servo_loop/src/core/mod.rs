@@ -316,6 +316,9 @@ impl Core {
         if self.gripper_silent {
             bits |= faults::GRIPPER_SILENT;
         }
+        if self.gripper_hold {
+            bits |= faults::GRIPPER_HOLD;
+        }
         if self.overruns_window.2 {
             bits |= faults::DEADLINE_MISSED;
         }

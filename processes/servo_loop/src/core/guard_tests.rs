@@ -329,3 +329,24 @@ fn the_checker_thread_verdicts_are_admitted_like_inline_plans() {
         RejectCode::FutureStamp
     );
 }
+
+#[test]
+fn a_restarted_loop_adopts_the_boards_pump_and_never_switches_it_off_first() {
+    let mut rig = Rig::new();
+    let out = rig.step();
+    assert_eq!(
+        out.gripper_request, None,
+        "nothing asked before the board answers"
+    );
+    let inputs = Inputs {
+        gripper_events: &[GripperEvent::Confirmed(true)],
+        ..Inputs::bus_only(BusRx::Up(&[]))
+    };
+    let out = rig.core.step(rig.now_ns, &inputs);
+    assert_eq!(out.gripper_request, None);
+    assert_eq!((out.state.pump_on, out.state.pump_confirmed), (1, 1));
+    let mut rig = rig.started();
+    for _ in 0..20 {
+        assert_eq!(rig.step().gripper_request, None, "the pump stays on");
+    }
+}

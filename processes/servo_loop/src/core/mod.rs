@@ -171,6 +171,7 @@ pub struct Core {
     hold_rad: Joints,
     pump_target: bool,
     pump_requested: Option<bool>,
+    pump_known: bool,
     pump_confirmed: Option<bool>,
     gripper_silent: bool,
     status: ArmStatusV2,
@@ -232,7 +233,11 @@ impl Core {
             enable_phase: EnablePhase::Steady,
             hold_rad: [0.0; JOINTS],
             pump_target: false,
-            pump_requested: None,
+            // Nothing is asked of the board until it says what its pump does: a servo loop
+            // restarted mid-carry (the board kept its pump, HUPCL being off) must not switch the
+            // pump off under the block. A plan's or an action's pump state is sent as it comes.
+            pump_requested: Some(false),
+            pump_known: false,
             pump_confirmed: None,
             gripper_silent: false,
             status: ArmStatusV2::default(),
@@ -435,9 +440,19 @@ impl Core {
 
     fn take_gripper_event(&mut self, event: GripperEvent) {
         match event {
-            GripperEvent::Ready => self.gripper_silent = false,
+            GripperEvent::Ready => {
+                // Reset: its pump is off, and the driver sends it the wanted state again.
+                self.gripper_silent = false;
+                self.pump_known = true;
+            }
             GripperEvent::Confirmed(on) => {
                 self.gripper_silent = false;
+                if !self.pump_known && !self.pump_target {
+                    // The board's first answer, nothing asked of it yet: adopt its state.
+                    self.pump_target = on;
+                    self.pump_requested = Some(on);
+                }
+                self.pump_known = true;
                 self.pump_confirmed = Some(on);
             }
             GripperEvent::Silent => {

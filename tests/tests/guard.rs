@@ -6,6 +6,8 @@
 //!
 //! Run `cargo build --release -p virtual_cell -p servo_loop` first (as `scripts/test` does).
 
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
 use std::path::Path;
 use std::time::{Duration, Instant};
 

@@ -50,17 +50,19 @@ fn bench(c: &mut Criterion) {
         now += MS;
         step(&mut core, now, None);
     }
-    // The bench is the lease holder (commander 7).
+    // The bench is the lease holder (commander 7): taken again before each bench that sends
+    // plans, since criterion's iterations run the virtual clock far past any lease.
     let lease =
         ArmCommandV2::new(1, now, (7, "bench"), ArmCommandKind::TakeLease).with_lease_ms(10_000);
-    now += MS;
-    core.step(
-        now,
-        &Inputs {
-            commands: &[lease],
-            ..Inputs::bus_only(BusRx::Up(&[]))
-        },
-    );
+    let take_lease = |core: &mut Core, now: u64| {
+        core.step(
+            now,
+            &Inputs {
+                commands: &[lease],
+                ..Inputs::bus_only(BusRx::Up(&[]))
+            },
+        );
+    };
     c.bench_function("Core::step, holding", |b| {
         b.iter(|| {
             now += MS;
@@ -78,6 +80,8 @@ fn bench(c: &mut Criterion) {
         plan.push_knot(KnotV1::new(i * 1_000 * MS, [q; 6], false))
             .unwrap();
     }
+    now += MS;
+    take_lease(&mut core, now);
     plan.stamp_ns = now;
     step(&mut core, now, Some(&plan));
     assert_eq!(
@@ -97,6 +101,9 @@ fn bench(c: &mut Criterion) {
         "accept a 20-knot plan inline (the whole check + admit)",
         |b| {
             b.iter(|| {
+                if plan.plan_id % 1_000 == 0 {
+                    take_lease(&mut core, now);
+                }
                 now += 10_000;
                 plan.stamp_ns = now;
                 plan.plan_id += 1;
@@ -128,6 +135,9 @@ fn bench(c: &mut Criterion) {
     // A new id each time (ids must rise), so the check runs too: subtract the bench above.
     c.bench_function("check a 20-knot plan, then Core::step admitting it", |b| {
         b.iter(|| {
+            if plan.plan_id % 1_000 == 0 {
+                take_lease(&mut core, now);
+            }
             now += 10_000;
             plan.stamp_ns = now;
             plan.plan_id += 1;

@@ -101,7 +101,7 @@ fn bench(c: &mut Criterion) {
         "accept a 20-knot plan inline (the whole check + admit)",
         |b| {
             b.iter(|| {
-                if plan.plan_id % 1_000 == 0 {
+                if plan.plan_id.is_multiple_of(1_000) {
                     take_lease(&mut core, now);
                 }
                 now += 10_000;
@@ -135,7 +135,7 @@ fn bench(c: &mut Criterion) {
     // A new id each time (ids must rise), so the check runs too: subtract the bench above.
     c.bench_function("check a 20-knot plan, then Core::step admitting it", |b| {
         b.iter(|| {
-            if plan.plan_id % 1_000 == 0 {
+            if plan.plan_id.is_multiple_of(1_000) {
                 take_lease(&mut core, now);
             }
             now += 10_000;

@@ -18,6 +18,8 @@ mod follow_tests;
 #[cfg(test)]
 mod guard_tests;
 #[cfg(test)]
+mod hostile_tests;
+#[cfg(test)]
 mod sim;
 #[cfg(test)]
 mod tests;

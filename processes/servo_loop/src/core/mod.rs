@@ -179,7 +179,7 @@ pub struct Core {
     status: ArmStatusV2,
     state_seq: u64,
     last_status_ns: Option<u64>,
-    last_reported: (u8, u32, u64, u64, u64),
+    last_reported: (u8, u32, u64, u64, u64, u64, u64),
     overruns_window: (u64, u64, bool),
     out: Outputs,
 }
@@ -245,7 +245,7 @@ impl Core {
             status: ArmStatusV2::default(),
             state_seq: 0,
             last_status_ns: None,
-            last_reported: (u8::MAX, 0, 0, 0, 0),
+            last_reported: (u8::MAX, 0, 0, 0, 0, 0, 0),
             overruns_window: (0, 0, false),
             out: Outputs {
                 bus_tx: BusTx::default(),
@@ -628,9 +628,11 @@ impl Core {
         let reported = (
             mode,
             faults,
-            self.status.rejected_plans + self.status.rejected_commands,
+            self.status.rejected_plans,
+            self.status.rejected_commands,
             self.status.accepted_plans,
-            self.plan_id ^ self.status.lease_holder_id.rotate_left(1),
+            self.plan_id,
+            self.status.lease_holder_id,
         );
         let due = self
             .last_status_ns

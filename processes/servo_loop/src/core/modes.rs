@@ -146,6 +146,12 @@ impl Core {
     }
 
     fn refuse_not_holder(&mut self, what: core::fmt::Arguments<'_>) {
+        let text = self.not_holder_text(what);
+        self.status.record_command_reject(text.as_str());
+    }
+
+    /// `what`, then who holds the arm (or that nobody does).
+    fn not_holder_text(&self, what: core::fmt::Arguments<'_>) -> Text {
         let mut text = Text::format(what);
         let _ = match self.lease {
             Some(lease) => write!(
@@ -156,7 +162,7 @@ impl Core {
             ),
             None => write!(text, ": nobody holds the lease; take it first"),
         };
-        self.status.record_command_reject(text.as_str());
+        text
     }
 
     /// The lease lapses once its holder has been silent past it: a plan still running stops.
@@ -246,16 +252,8 @@ impl Core {
             ));
         }
         if !self.holds_lease(sample.commander_id) {
-            let mut text = Text::format(format_args!("plan {id} from {:#x}", sample.commander_id));
-            let _ = match self.lease {
-                Some(lease) => write!(
-                    text,
-                    ": the arm is held by {} ({:#x})",
-                    lease.name(),
-                    lease.holder_id
-                ),
-                None => write!(text, ": nobody holds the lease; take it first"),
-            };
+            let text =
+                self.not_holder_text(format_args!("plan {id} from {:#x}", sample.commander_id));
             return Err((RejectCode::NotLeaseHolder, text));
         }
         if let Some(last) = self.plan_ids.last(sample.commander_id)

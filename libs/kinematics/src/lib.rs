@@ -20,6 +20,7 @@
 #![warn(missing_docs)]
 
 mod arm;
+pub mod calibration;
 mod dh;
 pub mod dynamics;
 mod error;

@@ -81,6 +81,7 @@ mod convert;
 mod crash;
 mod error;
 mod grip;
+mod hidden_arm;
 mod monitor;
 mod physics;
 mod queries;
@@ -93,6 +94,7 @@ pub use config::{ArmSolids, GripperModel, MonitorModel, VacuumModel, WorldConfig
 pub use crash::{CLEAR_MM, Obstacle};
 pub use error::WorldError;
 pub use grip::{DropReason, GripLoad};
+pub use hidden_arm::{LINK_ERROR_MAX_MM, ZERO_OFFSET_MAX_DEG, hidden_arm_errors, true_arm};
 pub use kinematics::solids::Solid;
 pub use scene::{BlockSpec, Scene, SceneOptions};
 pub use truth::{BlockTruth, EventCounts, KnockCause, Stack, StackLayer, WorldEvent};

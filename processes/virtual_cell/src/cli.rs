@@ -100,6 +100,33 @@ pub struct Args {
     /// only: nothing under test may read it).
     #[arg(long, value_name = "FILE")]
     pub write_truth: Option<PathBuf>,
+    /// The arm exactly as the config gives it. By default the world, the camera and the servos'
+    /// load use a hidden true arm drawn from --seed (world::hidden_arm_errors: joint zeros up
+    /// to 1.5 deg off, links up to 1 mm), as a real arm is off its table; debugging only.
+    #[arg(long)]
+    pub exact_arm: bool,
+}
+
+impl Args {
+    /// The seed of the hidden arm error, `None` with `--exact-arm`.
+    pub fn arm_seed(&self) -> Option<u64> {
+        (!self.exact_arm).then_some(self.seed)
+    }
+
+    /// The true arm of this cell: the config's with the hidden error of `--seed`.
+    ///
+    /// # Errors
+    ///
+    /// A message naming the config when the error would leave the arm's geometry.
+    pub fn true_arm(&self, cell: &rt_config::CellConfig) -> Result<kinematics::Arm, String> {
+        world::true_arm(cell.arm(), self.arm_seed()).map_err(|e| {
+            format!(
+                "{}: the hidden arm error of --seed {}: {e}",
+                cell.path().display(),
+                self.seed
+            )
+        })
+    }
 }
 
 /// Parses `X,Y,Z,ROLL,PITCH,YAW` (mm, deg).

@@ -55,7 +55,10 @@ pub fn prepare(
         return Ok(None);
     }
     let where_ = cell.path().display().to_string();
-    let geometry = CellGeometry::from_config(cell).map_err(|e| input(format!("{where_}: {e}")))?;
+    let mut geometry =
+        CellGeometry::from_config(cell).map_err(|e| input(format!("{where_}: {e}")))?;
+    // The camera sees the true arm.
+    geometry.arm = args.true_arm(cell).map_err(input)?;
     let rig =
         Rig::sampled(cell.camera(), args.seed).map_err(|e| input(format!("{where_}: {e}")))?;
     let renderer =
@@ -151,6 +154,8 @@ fn truth_text(
         );
     }
     let _ = writeln!(text, "rig: {:#?}", renderer.truth_rig());
+    let arm = args.arm_seed().map(world::hidden_arm_errors);
+    let _ = writeln!(text, "arm errors (None: --exact-arm): {arm:#?}");
     text
 }
 

@@ -395,7 +395,12 @@ struct Inputs {
 fn inputs(args: &Args) -> Result<Inputs, RunError> {
     let cell = CellConfig::load(&args.config).map_err(|e| RunError::Input(e.into()))?;
     let options = options(args, &cell)?;
-    let setup = bus_setup(&cell, &options).map_err(|e| RunError::Input(e.into()))?;
+    let mut setup = bus_setup(&cell, &options).map_err(|e| RunError::Input(e.into()))?;
+    // The servos carry the true arm's links, not the table's.
+    let arm = args
+        .true_arm(&cell)
+        .map_err(|e| RunError::Input(anyhow::anyhow!(e)))?;
+    setup.arm = Some(kinematics::dynamics::ArmInertia::rexarm(arm));
     let names = ServiceNames::new(&args.namespace).map_err(|e| RunError::Input(e.into()))?;
     let world = prepare_world(args, &cell)?;
     let feed = world.as_ref().map(world_feed);

@@ -40,7 +40,10 @@ pub fn prepare(args: &Args, cell: &CellConfig) -> Result<Option<WorldSetup>, Run
     let mut config = WorldConfig::from_cell(cell).map_err(|e| input(format!("{where_}: {e}")))?;
     let start_deg = args.start_deg.unwrap_or([0.0; JOINTS]);
     config.start_joints_rad = start_deg.map(f64::to_radians);
-    let geometry = CellGeometry::from_config(cell).map_err(|e| input(format!("{where_}: {e}")))?;
+    config.arm = args.true_arm(cell).map_err(input)?;
+    let mut geometry =
+        CellGeometry::from_config(cell).map_err(|e| input(format!("{where_}: {e}")))?;
+    geometry.arm = config.arm.clone();
     let choice = match (&args.scene, args.scene_seed) {
         (Some(path), _) => SceneChoice::File(path),
         (None, Some(seed)) => SceneChoice::Random {

@@ -195,6 +195,9 @@ wire_enum! {
         Line = 2, "line";
         /// Task 3, "stack 'em high": all eight in one stack, black at the bottom.
         Stack = 3, "stack";
+        /// The arm calibration routine: three blocks stacked in turn at four sites, then a fit
+        /// of the arm's zero offsets and link lengths.
+        CalibrateArm = 4, "calibrate-arm";
     }
 }
 

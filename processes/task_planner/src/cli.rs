@@ -18,6 +18,9 @@ pub enum TaskArg {
     Line,
     /// Task 1, "Pick 'n stack": three colours (`--colors`) stacked.
     PickStack,
+    /// The arm calibration: three blocks stacked in turn at four sites, then the arm's zero
+    /// offsets and link errors fitted and written to `--write-arm-calib`.
+    CalibrateArm,
 }
 
 /// The rexarm task planner: reads vision/blocks, arm/state and arm/status, sends plans on
@@ -60,6 +63,13 @@ pub struct Args {
     /// line: distance between neighbouring block centres, mm.
     #[arg(long, default_value_t = 45.0)]
     pub line_spacing_mm: f64,
+    /// An arm calibration (`--task calibrate-arm`'s file): plan with the arm it found instead
+    /// of the nominal [arm] tables.
+    #[arg(long, value_name = "FILE")]
+    pub arm_calib: Option<PathBuf>,
+    /// calibrate-arm: where to write the calibration found (required with that task).
+    #[arg(long, value_name = "FILE")]
+    pub write_arm_calib: Option<PathBuf>,
 }
 
 impl Args {
@@ -89,7 +99,8 @@ impl Args {
     /// [`SetupError`] for unknown or repeated colours, or a count other than three.
     pub fn task(&self, cfg: &PlannerConfig) -> Result<Task, SetupError> {
         match self.task {
-            TaskArg::Stack => Ok(Task::Stack),
+            // The routine's stages are stack tasks; it is built by `job`.
+            TaskArg::Stack | TaskArg::CalibrateArm => Ok(Task::Stack),
             TaskArg::Line => Ok(Task::Line),
             TaskArg::PickStack => {
                 let colors: Vec<BlockColor> = if self.colors.is_empty() {
@@ -116,5 +127,37 @@ impl Args {
                 }
             }
         }
+    }
+
+    /// The configuration with `--arm-calib` applied, and the job the flags name.
+    ///
+    /// # Errors
+    ///
+    /// [`SetupError`]: a bad calibration file, colours, or calibrate-arm without
+    /// `--write-arm-calib`.
+    pub fn job(&self, cfg: PlannerConfig, first_plan_id: u64) -> Result<crate::Job, SetupError> {
+        let cfg = match &self.arm_calib {
+            Some(path) => {
+                let file = crate::ArmCalibrationFile::load(path).map_err(SetupError::ArmCalib)?;
+                cfg.with_arm_errors(&file.errors())
+                    .map_err(|e| SetupError::ArmCalib(format!("{}: {e}", path.display())))?
+            }
+            None => cfg,
+        };
+        if self.task == TaskArg::CalibrateArm {
+            if self.write_arm_calib.is_none() {
+                return Err(SetupError::ArmCalib(
+                    "--task calibrate-arm needs --write-arm-calib FILE".to_owned(),
+                ));
+            }
+            let c = crate::ArmCalibrator::new(cfg, first_plan_id).map_err(SetupError::Colors)?;
+            return Ok(crate::Job::CalibrateArm(Box::new(c)));
+        }
+        let task = self.task(&cfg)?;
+        Ok(crate::Job::Task(Box::new(crate::Planner::new(
+            cfg,
+            task,
+            first_plan_id,
+        ))))
     }
 }

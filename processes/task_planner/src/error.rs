@@ -31,6 +31,9 @@ pub enum SetupError {
     /// The namespace is no valid iceoryx2 service prefix.
     #[error("--namespace: {0}")]
     Namespace(String),
+    /// The arm calibration file (`--arm-calib`) or its flags.
+    #[error("arm calibration: {0}")]
+    ArmCalib(String),
 }
 
 /// Why a motion could not be built.

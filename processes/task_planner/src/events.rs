@@ -122,6 +122,17 @@ pub enum LogEvent {
         /// Why.
         reason: String,
     },
+    /// The arm calibration routine ended with a fit.
+    ArmFitted {
+        /// Transfers it used.
+        transfers: usize,
+        /// RMS miss of the nominal arm over them, mm.
+        rms_nominal_mm: f64,
+        /// ... of the fitted arm, mm.
+        rms_fitted_mm: f64,
+        /// Time the routine took, s.
+        elapsed_s: f64,
+    },
 }
 
 impl LogEvent {
@@ -225,6 +236,17 @@ impl fmt::Display for LogEvent {
                 write!(f, "task done in {elapsed_s:.1} s, {moves} moves")
             }
             Self::Failed { reason } => write!(f, "task failed: {reason}"),
+            Self::ArmFitted {
+                transfers,
+                rms_nominal_mm,
+                rms_fitted_mm,
+                elapsed_s,
+            } => write!(
+                f,
+                "arm calibrated in {elapsed_s:.1} s from {transfers} transfers: blocks landed \
+                 {rms_nominal_mm:.2} mm RMS from where the nominal arm says, {rms_fitted_mm:.2} \
+                 mm from the fitted arm's"
+            ),
         }
     }
 }

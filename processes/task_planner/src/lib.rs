@@ -12,10 +12,12 @@
 //! - [`run`] is the process shell on iceoryx2 (see `README.md`).
 #![cfg_attr(test, allow(clippy::unwrap_used, clippy::expect_used))]
 
+pub mod calibrate;
 pub mod config;
 mod core;
 pub mod error;
 mod events;
+mod job;
 pub mod motion;
 pub mod scene;
 pub mod task;
@@ -23,11 +25,13 @@ pub mod task;
 mod cli;
 mod shell;
 
+pub use crate::calibrate::{ArmCalibrationFile, ArmCalibrator};
 pub use crate::core::{Inputs, Outputs, PlanOut, Planner, TaskSummary};
 pub use cli::{Args, TaskArg};
 pub use config::{LineSpec, PlannerConfig, Rect, Tuning};
 pub use error::{MotionError, SetupError};
 pub use events::LogEvent;
+pub use job::Job;
 pub use shell::{RunError, run};
 pub use task::Task;
 

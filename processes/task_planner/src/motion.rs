@@ -92,6 +92,11 @@ pub struct Planned {
     pub end_q: Joints,
 }
 
+/// How far a grasp presses into the top face, mm, by attempt (first, second, third): the
+/// windows in which the cup seals (3 mm above to 2 mm in) cover a cup 4 mm low to 6 mm high
+/// between them.
+pub const PRESS_MM: [f64; 3] = [0.5, -2.0, 3.0];
+
 /// The poses of one placement, as joints.
 #[derive(Debug, Clone, PartialEq)]
 struct PlacePoses {
@@ -251,8 +256,27 @@ impl<'a> MotionPlanner<'a> {
     ///
     /// [`MotionError`] naming the pose out of reach, a blocked transit or a plan refused.
     pub fn pick(&self, q0: &Joints, block: &Seen, dest: &Dest) -> Result<Planned, MotionError> {
+        self.pick_pressing(q0, block, dest, PRESS_MM[0])
+    }
+
+    /// [`MotionPlanner::pick`] with the cup face aimed `press_mm` into the top face (negative:
+    /// above it). A retry after a grasp that did not take aims elsewhere ([`PRESS_MM`]): the
+    /// cup seals only from 3 mm above the face to its lip's 2 mm pressed in, and an arm whose
+    /// height is a few millimetres off misses that window.
+    ///
+    /// # Errors
+    ///
+    /// As [`MotionPlanner::pick`].
+    pub fn pick_pressing(
+        &self,
+        q0: &Joints,
+        block: &Seen,
+        dest: &Dest,
+        press_mm: f64,
+    ) -> Result<Planned, MotionError> {
         let s = self.cfg.block_size_mm;
-        // Press 0.5 mm into the top face so that the cup seals despite detection noise.
+        // Press 0.5 mm into the top face (first try) so that the cup seals despite detection
+        // noise.
         // A block at rest stands on the board or on whole blocks: its top is a whole number of
         // block sizes up, which the depth camera reads only to a millimetre or two (and a cup
         // pressed in beyond its lip shoves the block).
@@ -262,7 +286,7 @@ impl<'a> MotionPlanner<'a> {
         } else {
             block.top_mm[2]
         };
-        let grip = [block.top_mm[0], block.top_mm[1], top_z - 0.5];
+        let grip = [block.top_mm[0], block.top_mm[1], top_z - press_mm];
         // The lift `h_l`, or less where the arm cannot reach that high above the block.
         let lifts = [self.cfg.lift_mm, 0.6 * self.cfg.lift_mm, 25.0, 12.0];
         let mut pairs = Vec::new();

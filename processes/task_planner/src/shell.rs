@@ -14,10 +14,12 @@ use shared_types::{
     ProcessKind, TaskStatusV1, TaskStep, TrajectoryV2,
 };
 
+use crate::calibrate::{ArmCalibrationFile, ArmCalibrator};
 use crate::cli::Args;
 use crate::config::PlannerConfig;
 use crate::core::{Inputs, Planner};
 use crate::error::SetupError;
+use crate::job::Job;
 
 /// How often the shell steps the planner.
 const CYCLE: Duration = Duration::from_millis(5);
@@ -100,11 +102,10 @@ fn newest<T: ZeroCopySend + Debug + Copy + 'static>(
 pub fn run(args: &Args) -> Result<(), RunError> {
     let cell = CellConfig::load(&args.config).map_err(SetupError::from)?;
     let cfg = PlannerConfig::from_cell(&cell, args.tuning())?;
-    let task = args.task(&cfg)?;
     let names =
         ServiceNames::new(&args.namespace).map_err(|e| SetupError::Namespace(e.to_string()))?;
     // Plan ids unique across restarts: the start time, in ms, as the first id.
-    let mut planner = Planner::new(cfg, task, monotonic_ns() / 1_000_000);
+    let mut planner = args.job(cfg, monotonic_ns() / 1_000_000)?;
 
     let node = proc_shell::node().map_err(|e| RunError::Ipc(e.to_string()))?;
     // iceoryx2 installs its SIGINT/SIGTERM handler at the first wait.
@@ -125,12 +126,16 @@ pub fn run(args: &Args) -> Result<(), RunError> {
     let mut commander = Commander::for_this_process("task_planner", 1);
     let status_pub =
         publisher::<TaskStatusV1>(&node, names.task_status(), services::TASK_STATUS_QOS)?;
+    let blocks = match &planner {
+        Job::Task(p) => p.slots().len(),
+        Job::CalibrateArm(_) => crate::calibrate::TOWER,
+    };
     tracing::info!(
-        task = %task.kind(),
+        task = %planner.kind(),
         namespace = names.namespace(),
-        "ready: planning {}, {} blocks",
-        task.kind(),
-        planner.slots().len()
+        arm = args.arm_calib.as_ref().map_or("nominal".to_owned(), |p| p.display().to_string()),
+        "ready: planning {}, {blocks} blocks",
+        planner.kind(),
     );
 
     let mut state = None;
@@ -212,8 +217,11 @@ pub fn run(args: &Args) -> Result<(), RunError> {
         if planner.finished() {
             let release = commander.command(now_ns, ArmCommandKind::ReleaseLease);
             send(&command_pub, release, names.arm_command())?;
-            write_summary(args, &planner, now_ns);
             let message = out.status.message().unwrap_or("").to_owned();
+            match &planner {
+                Job::Task(p) => write_summary(args, p, now_ns),
+                Job::CalibrateArm(c) => return write_arm_calibration(args, c),
+            }
             return match planner.task_step() {
                 TaskStep::Done => Ok(()),
                 _ => Err(RunError::TaskFailed(message)),
@@ -221,7 +229,37 @@ pub fn run(args: &Args) -> Result<(), RunError> {
         }
     }
     tracing::info!("stopped by signal");
-    write_summary(args, &planner, monotonic_ns());
+    if let Job::Task(p) = &planner {
+        write_summary(args, p, monotonic_ns());
+    }
+    Ok(())
+}
+
+/// Writes the arm calibration found to `--write-arm-calib` (through a temporary file).
+fn write_arm_calibration(args: &Args, c: &ArmCalibrator) -> Result<(), RunError> {
+    let fit = match c.result() {
+        Some(Ok(fit)) => fit,
+        Some(Err(why)) => return Err(RunError::TaskFailed(format!("arm calibration: {why}"))),
+        None => {
+            return Err(RunError::TaskFailed(
+                "arm calibration not finished".to_owned(),
+            ));
+        }
+    };
+    let Some(path) = &args.write_arm_calib else {
+        return Err(RunError::TaskFailed("no --write-arm-calib".to_owned()));
+    };
+    let file = ArmCalibrationFile::from_fit(fit, c.transfers().len());
+    let tmp = path.with_extension("toml.tmp");
+    std::fs::write(&tmp, file.to_toml())
+        .and_then(|()| std::fs::rename(&tmp, path))
+        .map_err(|e| RunError::TaskFailed(format!("{}: {e}", path.display())))?;
+    tracing::info!(
+        "arm calibration written to {}: zero offsets {:?} deg, links {:?} mm",
+        path.display(),
+        file.zero_offset_deg.map(|v| (v * 100.0).round() / 100.0),
+        file.link_error_mm.map(|v| (v * 100.0).round() / 100.0),
+    );
     Ok(())
 }
 

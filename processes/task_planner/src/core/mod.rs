@@ -18,6 +18,7 @@ use crate::motion::{MotionPlanner, Planned};
 use crate::scene::{Scene, Seen};
 mod hidden;
 mod summary;
+mod transfers;
 mod verify;
 
 pub use summary::TaskSummary;
@@ -150,6 +151,8 @@ pub struct Planner {
     message: String,
     status_seq: u64,
     last_reported: Option<(u8, u8, u8, u8, String)>,
+    /// The blocks moved and the joints that moved them (for an arm calibration).
+    transfers: transfers::TransferLog,
 }
 
 impl Planner {
@@ -188,6 +191,7 @@ impl Planner {
             message: String::from("starting"),
             status_seq: 0,
             last_reported: None,
+            transfers: transfers::TransferLog::default(),
         }
     }
 
@@ -231,6 +235,9 @@ impl Planner {
                 task: self.task.kind(),
                 slots: self.slots.len(),
             });
+        }
+        if let Some(state) = inputs.arm_state {
+            self.transfers.observe(state);
         }
         let plan = match self.phase {
             Phase::Done | Phase::Failed => None,
@@ -596,8 +603,15 @@ impl Planner {
                 Decision::Move(m) => m,
             };
             let motion = MotionPlanner::with_hidden(&self.cfg, scene, &self.hidden);
+            // A retry of the same move aims the cup at another height.
+            let retry = self.attempt_key == Some((m.block.color, m.purpose));
+            let press = if retry {
+                crate::motion::PRESS_MM[self.attempts as usize % crate::motion::PRESS_MM.len()]
+            } else {
+                crate::motion::PRESS_MM[0]
+            };
             let planned = motion
-                .pick(q, &m.block, &m.dest)
+                .pick_pressing(q, &m.block, &m.dest, press)
                 .map(|p| (p, m))
                 .or_else(|e| self.relay(&motion, q, scene, &m).ok_or(e));
             match planned {
@@ -669,6 +683,7 @@ impl Planner {
     ) -> PlanOut {
         let plan_id = self.next_plan_id;
         self.next_plan_id = self.next_plan_id.wrapping_add(1).max(1);
+        self.transfers.sent(&kind, &planned.plan);
         events.push(LogEvent::PlanSent {
             plan_id,
             what: match kind {

@@ -73,6 +73,8 @@ impl Planner {
 
     pub(super) fn verify_place(&mut self, scene: &Scene, m: &Move, events: &mut Vec<LogEvent>) {
         let s = self.cfg.block_size_mm;
+        self.transfers
+            .placed(scene, m, s, self.cfg.top_place_layers);
         let tolerance = match m.purpose {
             Purpose::Clear => 3.0 * self.cfg.tuning.place_tolerance_mm,
             _ => crate::task::slot_tolerance_mm(&self.cfg, m.dest.layer),

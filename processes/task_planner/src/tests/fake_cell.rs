@@ -40,6 +40,8 @@ struct Active {
 #[derive(Debug)]
 pub struct FakeCell {
     cfg: PlannerConfig,
+    /// The arm as it is (the planner's `cfg.arm` unless a test makes it imperfect).
+    pub true_arm: kinematics::Arm,
     pub blocks: Vec<FakeBlock>,
     q: Joints,
     active: Option<Active>,
@@ -82,6 +84,7 @@ impl FakeCell {
     pub fn new(cfg: &PlannerConfig, blocks: Vec<FakeBlock>, q0: Joints, seed: u64) -> Self {
         let mut cell = Self {
             cfg: cfg.clone(),
+            true_arm: cfg.arm.clone(),
             blocks,
             q: q0,
             active: None,
@@ -172,7 +175,7 @@ impl FakeCell {
     }
 
     fn cup(&self) -> Se3 {
-        self.cfg.arm.fk(&self.q)
+        self.true_arm.fk(&self.q)
     }
 
     fn set_pump(&mut self, on: bool) {

@@ -1,6 +1,7 @@
 //! Tests of the pure core against a fake cell: whole tasks from seeded random scenes, recovery
 //! from injected faults, the stale-detection rule, restarts and determinism.
 
+mod calibration;
 mod fake_cell;
 mod recovery;
 mod tasks;

@@ -93,13 +93,14 @@ impl ArmErrors {
     }
 }
 
-/// A block's pose as the camera gives it: its centre and its yaw.
+/// A block's pose as the camera gives it: a point of the block and its yaw.
 ///
-/// The centre, not the top face: a block carried on its side (a side placement) lands with
-/// another face up, and only the centre is the same point of the block before and after.
+/// The point is the one the cup holds: the centre of the gripped face (the seal pulls that
+/// face flush to the cup, so it is the point that rides the cup exactly). For top grips and
+/// top placements that is the top face's centre before and after.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct BlockPose {
-    /// Centre of the cube, world, mm.
+    /// The held point, world, mm.
     pub centre_mm: [f64; 3],
     /// Yaw about the world z axis, rad (a cube's yaw is known modulo a quarter turn).
     pub yaw_rad: f64,
@@ -241,7 +242,11 @@ pub fn fit(nominal: &Arm, transfers: &[Transfer], opts: &FitOptions) -> Result<F
         });
     }
     for (index, t) in transfers.iter().enumerate() {
-        let finite = t.pick_q_rad.iter().chain(&t.place_q_rad).all(|v| v.is_finite())
+        let finite = t
+            .pick_q_rad
+            .iter()
+            .chain(&t.place_q_rad)
+            .all(|v| v.is_finite())
             && [t.before, t.after]
                 .iter()
                 .all(|b| b.centre_mm.iter().all(|v| v.is_finite()) && b.yaw_rad.is_finite());

@@ -42,6 +42,8 @@ fn lockstep(c: &mut Criterion) {
         planner: &planner,
         task: Task::Stack,
         rig: &rig,
+        // The step's cost does not depend on the arm's hidden error.
+        true_arm: cell.arm(),
         geometry: &geometry,
         lab: &lab,
         timeout_ns: 10_000_000_000,

@@ -43,6 +43,9 @@ pub enum CalibrateStep {
     /// The lab's bench session for the virtual cell's camera: chessboard views, the empty board
     /// and plates at heights, rendered through it; the calibration from those images alone.
     Lab(crate::calibrate_lab::LabArgs),
+    /// The lab's calibration of the virtual cell's arm: the planner's calibrate-arm routine
+    /// (blocks placed and seen) in a lockstep copy of the cell, then the fit.
+    Arm(crate::calibrate_arm::ArmArgs),
 }
 
 impl CalibrateStep {
@@ -54,6 +57,7 @@ impl CalibrateStep {
             Self::Auto(a) => a.json,
             Self::Colors(a) => a.json,
             Self::Lab(a) => a.json,
+            Self::Arm(a) => a.json,
         }
     }
 }
@@ -174,6 +178,7 @@ pub fn calibrate(config: &Path, args: &CalibrateArgs) -> Result<String, CliError
         CalibrateStep::Auto(a) => auto(config, a),
         CalibrateStep::Colors(a) => crate::colors_cmd::colors(config, a),
         CalibrateStep::Lab(a) => crate::calibrate_lab::lab(config, a),
+        CalibrateStep::Arm(a) => crate::calibrate_arm::arm(config, a),
     }
 }
 

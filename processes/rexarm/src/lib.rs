@@ -11,6 +11,7 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand};
 
 mod arm_link;
+mod calibrate_arm;
 mod calibrate_cmd;
 mod calibrate_lab;
 mod colors_cmd;

@@ -194,3 +194,39 @@ fn evaluation_of_every_task() {
         println!("{task}:\n{out}");
     }
 }
+
+#[test]
+fn calibrate_arm_finds_the_virtual_cells_hidden_arm_for_the_planner() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("arm.toml");
+    let o = rexarm(&[
+        "calibrate",
+        "arm",
+        "--seed",
+        "2",
+        "--out",
+        out.to_str().unwrap(),
+        "--json",
+    ]);
+    let (stdout, err) = text(&o);
+    assert!(o.status.success(), "{stdout}\n{err}");
+    let v: Value = serde_json::from_str(&stdout).expect("JSON");
+    assert!(v["transfers"].as_u64().unwrap() >= 10, "{v}");
+    let (nominal, fitted) = (
+        v["rms_nominal_mm"].as_f64().unwrap(),
+        v["rms_fitted_mm"].as_f64().unwrap(),
+    );
+    assert!(fitted < nominal, "{v}");
+    // The file is the planner's, and the arm it describes is nearer the hidden one.
+    let file = task_planner::ArmCalibrationFile::load(&out).expect("the planner loads it");
+    let cell = rt_config::CellConfig::load(workspace().join("config/cell.toml")).unwrap();
+    let truth = world::true_arm(cell.arm(), Some(2)).unwrap();
+    let model = file.errors().apply(cell.arm()).unwrap();
+    let size = cell.blocks().size_mm;
+    let before = rexarm::eval::stack::arm::cup_miss_mm(cell.arm(), &truth, size);
+    let after = rexarm::eval::stack::arm::cup_miss_mm(&model, &truth, size);
+    assert!(
+        after < 0.7 * before,
+        "cup miss {after:.1} mm, nominal {before:.1} mm"
+    );
+}

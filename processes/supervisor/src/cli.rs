@@ -91,8 +91,18 @@ pub struct Args {
     /// frame (nominal intrinsics) instead of using the lab's calibration.
     #[arg(long, conflicts_with = "calib")]
     pub auto_calibrate: bool,
-    /// The virtual cell's seed (`virtual_cell --seed`: its camera's hidden rig, the fault
-    /// injector, the room's light); the lab calibrates that camera.
+    /// The planner's arm calibration (`task_planner --arm-calib`). Without it, on the virtual
+    /// cell the lab's calibration of its arm is made first (`rexarm calibrate arm`, into
+    /// RUN/sim/arm_calibration.toml); on the real cell the planner plans with the nominal arm.
+    #[arg(long, value_name = "FILE")]
+    pub arm_calib: Option<PathBuf>,
+    /// The virtual cell's arm exactly the config's (`virtual_cell --exact-arm`; no arm
+    /// calibration is made): for debugging.
+    #[arg(long, conflicts_with = "real")]
+    pub exact_arm: bool,
+    /// The virtual cell's seed (`virtual_cell --seed`: its camera's hidden rig, its arm's
+    /// hidden error, the fault injector, the room's light); the lab calibrates that camera
+    /// and that arm.
     #[arg(long, default_value_t = 1)]
     pub cell_seed: u64,
     /// No planner: keep the set up until Ctrl-C or SIGTERM.
@@ -165,9 +175,32 @@ impl Args {
             .then(|| self.run_dir.join("sim").join("calibration.toml"))
     }
 
+    /// Where the lab's calibration of the virtual arm goes, when the run makes one.
+    fn lab_arm_file(&self) -> Option<PathBuf> {
+        (!self.real && self.arm_calib.is_none() && !self.exact_arm)
+            .then(|| self.run_dir.join("sim").join("arm_calibration.toml"))
+    }
+
     /// What runs before the set: on the virtual cell without `--calib`, the lab's calibration
-    /// of its camera (`rexarm calibrate lab`, a second or so).
+    /// of its camera (`rexarm calibrate lab`, a second or so), and without `--arm-calib` the
+    /// lab's calibration of its arm (`rexarm calibrate arm`, some seconds).
     pub fn preludes(&self, bin_dir: &Path) -> Vec<Prelude> {
+        let arm = self.lab_arm_file().map(|out| Prelude {
+            what: "the lab's calibration of the virtual arm",
+            program: bin_dir.join(LAB),
+            args: [
+                "--config",
+                &path_arg(&self.config),
+                "calibrate",
+                "arm",
+                "--seed",
+                &self.cell_seed.to_string(),
+                "--out",
+                &path_arg(&out),
+            ]
+            .map(str::to_owned)
+            .to_vec(),
+        });
         self.lab_calibration_file()
             .map(|out| Prelude {
                 what: "the lab's calibration of the virtual camera",
@@ -186,6 +219,7 @@ impl Args {
                 .to_vec(),
             })
             .into_iter()
+            .chain(arm)
             .collect()
     }
 
@@ -226,6 +260,9 @@ impl Args {
             if let Some(seed) = self.scene_seed {
                 a.extend(["--scene-seed".to_owned(), seed.to_string()]);
             }
+            if self.exact_arm {
+                a.push("--exact-arm".to_owned());
+            }
             push(VIRTUAL_CELL, Role::Service, a);
         }
         let ports = path_arg(&sim.join("ports.toml"));
@@ -265,6 +302,9 @@ impl Args {
             let mut a = base(&["--task", self.task.as_str(), "--summary", &summary]);
             if !self.colors.is_empty() {
                 a.extend(["--colors".to_owned(), self.colors.join(",")]);
+            }
+            if let Some(f) = self.arm_calib.clone().or_else(|| self.lab_arm_file()) {
+                a.extend(["--arm-calib".to_owned(), path_arg(&f)]);
             }
             push(TASK_PLANNER, Role::Task, a);
         }
@@ -343,17 +383,21 @@ mod tests {
             args(3),
             "--config c.toml --namespace ns1 --calib R/sim/calibration.toml"
         );
-        // The lab calibrates the virtual camera into that file first.
+        // The lab calibrates the virtual camera and the virtual arm into those files first.
         let pre = a.preludes(Path::new("/b"));
-        assert_eq!(pre.len(), 1);
+        assert_eq!(pre.len(), 2);
         assert_eq!(pre[0].program, PathBuf::from("/b/rexarm"));
         assert_eq!(
             pre[0].args.join(" "),
             "--config c.toml calibrate lab --seed 1 --out R/sim/calibration.toml"
         );
         assert_eq!(
+            pre[1].args.join(" "),
+            "--config c.toml calibrate arm --seed 1 --out R/sim/arm_calibration.toml"
+        );
+        assert_eq!(
             args(4),
-            "--config c.toml --namespace ns1 --task pick-stack --summary R/summary.json --colors red,green,blue"
+            "--config c.toml --namespace ns1 --task pick-stack --summary R/summary.json --colors red,green,blue --arm-calib R/sim/arm_calibration.toml"
         );
         assert_eq!(l[4].spec.role, Role::Task);
         assert!(l[..4].iter().all(|l| l.spec.role == Role::Service));
@@ -399,13 +443,23 @@ mod tests {
 
     #[test]
     fn the_virtual_camera_may_calibrate_itself_or_load_a_file() {
-        let a = parse(&["--auto-calibrate", "--cell-seed", "4"]);
+        let a = parse(&["--auto-calibrate", "--cell-seed", "4", "--exact-arm"]);
         assert!(a.preludes(Path::new("/b")).is_empty());
         let l = a.launches(Path::new("/b")).unwrap();
-        assert!(l[0].args.ends_with(&["--seed".to_owned(), "4".to_owned()]));
+        assert!(l[0].args.ends_with(&[
+            "--seed".to_owned(),
+            "4".to_owned(),
+            "--exact-arm".to_owned()
+        ]));
+        assert!(!l[4].args.contains(&"--arm-calib".to_owned()));
         assert!(l[3].args.ends_with(&["--auto-calibrate".to_owned()]));
-        let a = parse(&["--calib", "cal.toml"]);
+        let a = parse(&["--calib", "cal.toml", "--arm-calib", "arm.toml"]);
         assert!(a.preludes(Path::new("/b")).is_empty());
+        assert!(
+            a.launches(Path::new("/b")).unwrap()[4]
+                .args
+                .ends_with(&["--arm-calib".to_owned(), "arm.toml".to_owned()])
+        );
         let l = a.launches(Path::new("/b")).unwrap();
         assert!(
             l[3].args

@@ -269,8 +269,14 @@ fn launches_in_order_echoes_the_planner_stops_in_reverse_and_exits_with_its_resu
     );
     let order = f.order();
     let ev = |n: &str, e: &str| (n.to_owned(), e.to_owned());
-    // The lab's calibration of the virtual camera runs to its end before anything starts.
-    let mut want = vec![ev("rexarm", "start"), ev("rexarm", "done")];
+    // The lab's calibrations of the virtual camera and arm run to their ends before anything
+    // starts.
+    let mut want = vec![
+        ev("rexarm", "start"),
+        ev("rexarm", "done"),
+        ev("rexarm", "start"),
+        ev("rexarm", "done"),
+    ];
     for n in NAMES {
         want.push(ev(n, "start"));
         want.push(ev(n, "ready"));
@@ -292,11 +298,13 @@ fn launches_in_order_echoes_the_planner_stops_in_reverse_and_exits_with_its_resu
         )
     );
     let cal = format!("{}/sim/calibration.toml", run.display());
+    let arm = format!("{}/sim/arm_calibration.toml", run.display());
+    // The fake rexarm keeps its last call's arguments: the arm's, after the camera's.
     assert_eq!(
         args("rexarm").trim(),
-        format!("--config {c} calibrate lab --seed 1 --out {cal}")
+        format!("--config {c} calibrate arm --seed 1 --out {arm}")
     );
-    assert!(Path::new(&cal).is_file());
+    assert!(Path::new(&cal).is_file() && Path::new(&arm).is_file());
     assert!(f.log("prelude").contains("wrote the calibration"));
     assert_eq!(
         args("servo_loop").trim(),
@@ -315,7 +323,7 @@ fn launches_in_order_echoes_the_planner_stops_in_reverse_and_exits_with_its_resu
     );
     assert!(
         args("task_planner").trim().ends_with(&format!(
-            "--task pick-stack --summary {}/summary.json --colors red,green,blue",
+            "--task pick-stack --summary {}/summary.json --colors red,green,blue --arm-calib {arm}",
             run.display()
         )),
         "{}",
@@ -513,8 +521,11 @@ fn a_failed_lab_calibration_stops_the_run_before_anything_starts() {
         "{out}"
     );
     assert_eq!(f.order(), [("rexarm".to_owned(), "start".to_owned())]);
-    // With a calibration file given, or --auto-calibrate, there is no lab step.
-    for extra in [["--calib", "c.toml"].as_slice(), &["--auto-calibrate"]] {
+    // With calibration files given, or --auto-calibrate and --exact-arm, there is no lab step.
+    for extra in [
+        ["--arm-calib", "a.toml", "--calib", "c.toml"].as_slice(),
+        &["--exact-arm", "--auto-calibrate"],
+    ] {
         let f = Fixture::new("sup-nolab", &[]);
         let mut sup = f.start(&[&["--no-planner"], extra].concat());
         sup.wait_for("ready: supervisor", SECS);

@@ -154,7 +154,10 @@ fn a_fit_of_the_routine_puts_the_cup_within_a_millimetre_or_two() {
         after[0].max(after[1]) < 1.0 && after[2] < 2.0,
         "{after:?} (before {before:?})"
     );
-    assert!(fit.rms_fitted_mm < 0.3 && fit.rms_nominal_mm > 3.0, "{fit:?}");
+    assert!(
+        fit.rms_fitted_mm < 0.3 && fit.rms_nominal_mm > 3.0,
+        "{fit:?}"
+    );
 }
 
 #[test]

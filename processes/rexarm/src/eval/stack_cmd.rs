@@ -65,6 +65,14 @@ pub struct EvalStackArgs {
     /// Write the deterministic report (JSON, without the wall-clock figures) to this file.
     #[arg(long)]
     pub out: Option<PathBuf>,
+    /// The world's arm exactly the config's: no hidden joint zero offsets or link errors
+    /// (world::hidden_arm_errors, on by default like the hidden camera); for debugging.
+    #[arg(long)]
+    pub exact_arm: bool,
+    /// Skip the lab's arm calibration (the planner's calibrate-arm routine, run first in a
+    /// lockstep cell of the same hidden arm): the planner plans with the nominal arm.
+    #[arg(long)]
+    pub no_arm_calibration: bool,
 }
 
 fn input(e: EvalError) -> CliError {
@@ -78,6 +86,8 @@ pub fn eval_stack(config: &Path, a: &EvalStackArgs) -> Result<String, CliError> 
     options.colors.clone_from(&a.colors);
     options.pre_stacked_fraction = a.pre_stacked_fraction;
     options.timeout_s = a.timeout_s;
+    options.exact_arm = a.exact_arm;
+    options.calibrate_arm = !a.no_arm_calibration;
     options.trace = a.trace;
     options.planner_start_ms = a.planner_start_ms;
     options.detections = a.detections;
@@ -210,6 +220,25 @@ fn text_report(r: &StackEvalReport, clock: &WallClock, threads: usize, verbose: 
         r.camera.rig_seed,
         r.camera.intrinsic_rms_px,
         r.camera.fiducials_matched
+    );
+    let a = &r.arm;
+    let _ = writeln!(
+        s,
+        "arm: {}, {}; the cup misses by up to {:.1} mm with the nominal arm, {:.1} mm with the planner's",
+        if a.exact {
+            "exact (--exact-arm)"
+        } else {
+            "hidden error of the cell's seed"
+        },
+        match (a.calibrated, a.rms_nominal_mm, a.rms_fitted_mm, a.routine_s) {
+            (true, Some(n), Some(f), Some(t)) => format!(
+                "calibrated by the lab from {} transfers in {t:.0} s (blocks {n:.1} mm RMS off the nominal arm's prediction, {f:.1} mm off the fit's)",
+                a.transfers
+            ),
+            _ => "not calibrated (--no-arm-calibration)".to_owned(),
+        },
+        a.cup_miss_nominal_mm,
+        a.cup_miss_planner_mm
     );
     if verbose {
         let _ = writeln!(

@@ -81,20 +81,28 @@ impl LockstepCell {
     /// The cell of `cell` with `scene` settled on the board and every part started at `t0_ns`:
     /// the arm at the virtual cell's default start (every joint at 0, servos at power-on with
     /// the factory return delay), the gripper port opened (the board boots).
-    pub fn new(cell: &CellConfig, scene: &Scene, t0_ns: u64) -> Result<Self, EvalError> {
+    /// `true_arm` is the arm as it is (the hidden one): the world's and the servos' load.
+    pub fn new(
+        cell: &CellConfig,
+        scene: &Scene,
+        t0_ns: u64,
+        true_arm: &kinematics::Arm,
+    ) -> Result<Self, EvalError> {
         let options = SimOptions {
             start_joint_deg: [0.0; JOINTS],
             return_delay_us: FACTORY_RETURN_DELAY_US,
             faults: FaultConfig::default(),
             guide: None,
         };
-        let setup = bus_setup(cell, &options).map_err(|e| EvalError::Cell(e.to_string()))?;
+        let mut setup = bus_setup(cell, &options).map_err(|e| EvalError::Cell(e.to_string()))?;
+        setup.arm = Some(kinematics::dynamics::ArmInertia::rexarm(true_arm.clone()));
         let bus = VirtualBus::new(setup, t0_ns);
         let core_cfg = CoreConfig::from_cell(cell, &CoreOptions::default())
             .map_err(|e| EvalError::Cell(e.to_string()))?;
         let servo_ids = core_cfg.servo_ids;
         let core = Core::new(core_cfg).map_err(|e| EvalError::Cell(e.to_string()))?;
         let mut wcfg = WorldConfig::from_cell(cell)?;
+        wcfg.arm = true_arm.clone();
         wcfg.start_joints_rad = bus.joint_positions_rad();
         let mut world = World::new(&wcfg, scene)?;
         world.settle(SETTLE_S)?;
@@ -292,7 +300,7 @@ mod tests {
         let wcfg = WorldConfig::from_cell(&cell).unwrap();
         let scene = Scene::random(5, &SceneOptions::default(), &wcfg).unwrap();
         let t0 = 1_000_000_000;
-        let mut c = LockstepCell::new(&cell, &scene, t0).unwrap();
+        let mut c = LockstepCell::new(&cell, &scene, t0, cell.arm()).unwrap();
         let mut t = t0;
         let run = |c: &mut LockstepCell, t: &mut u64, ms: u64| {
             for _ in 0..ms {

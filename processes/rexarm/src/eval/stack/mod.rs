@@ -10,6 +10,7 @@
 //! to a callback); scenes run on `threads` threads and the report is the same whatever their
 //! number.
 
+pub mod arm;
 pub mod camera;
 pub mod cell;
 pub mod gripper;
@@ -30,6 +31,7 @@ use task_planner::{PlannerConfig, Task, Tuning};
 
 use super::EvalError;
 use super::lab::{Buffers, LabPlan, calibrate_camera};
+use arm::{ArmReport, calibrate_arm, cup_miss_mm};
 pub use camera::DetectionSource;
 pub use run::{RunContext, SceneOutcome, SceneSpec, run_scene};
 pub use tracking::{TrackingHistogram, TrackingSummary};
@@ -77,6 +79,10 @@ pub struct StackEvalOptions {
     pub planner_start_ms: u64,
     /// Where the detections come from (the camera; the truth only to diagnose).
     pub detections: DetectionSource,
+    /// The world's arm exactly the config's (no hidden zero offsets and link errors).
+    pub exact_arm: bool,
+    /// Run the arm calibration routine first and plan with the arm it finds.
+    pub calibrate_arm: bool,
 }
 
 impl StackEvalOptions {
@@ -95,6 +101,8 @@ impl StackEvalOptions {
             trace: false,
             planner_start_ms: 2_000,
             detections: DetectionSource::Camera,
+            exact_arm: false,
+            calibrate_arm: true,
         }
     }
 
@@ -289,6 +297,8 @@ pub struct StackEvalReport {
     pub latency_ms: [f64; 2],
     /// The lab's calibration of the hidden camera.
     pub camera: CameraReport,
+    /// The hidden arm and the lab's calibration of it.
+    pub arm: ArmReport,
     /// Every scene.
     pub per_scene: Vec<SceneOutcome>,
 }
@@ -303,9 +313,13 @@ pub fn evaluate_stack(
     let planner = PlannerConfig::from_cell(cell, Tuning::default())
         .map_err(|e| EvalError::Cell(e.to_string()))?;
     let task = options.planner_task(&planner)?;
-    let geometry = CellGeometry::from_config(cell)?;
+    let mut geometry = CellGeometry::from_config(cell)?;
     progress(Progress::Calibrating);
     let rig_seed = options.seed ^ RIG_SEED;
+    // The cell's hidden arm comes from the same seed as its camera.
+    let true_arm = world::true_arm(cell.arm(), (!options.exact_arm).then_some(rig_seed))
+        .map_err(|e| EvalError::Cell(format!("the hidden arm: {e}")))?;
+    geometry.arm = true_arm.clone();
     let rig = Rig::sampled(cell.camera(), rig_seed)?;
     let lab = {
         let mut renderer = Renderer::new(rig.clone(), geometry.clone())?;
@@ -318,11 +332,12 @@ pub fn evaluate_stack(
             &mut Buffers::new(),
         )?
     };
-    let ctx = RunContext {
+    let mut ctx = RunContext {
         cell,
         planner: &planner,
         task,
         rig: &rig,
+        true_arm: &true_arm,
         geometry: &geometry,
         lab: &lab,
         timeout_ns: (options.timeout_s * 1e9) as u64,
@@ -330,6 +345,42 @@ pub fn evaluate_stack(
         planner_start_ns: options.planner_start_ms * 1_000_000,
         detections: options.detections,
     };
+    let hidden = if options.exact_arm {
+        kinematics::calibration::ArmErrors::NONE
+    } else {
+        world::hidden_arm_errors(rig_seed)
+    };
+    let calibrated_planner;
+    let mut arm = ArmReport {
+        exact: options.exact_arm,
+        calibrated: false,
+        transfers: 0,
+        rms_nominal_mm: None,
+        rms_fitted_mm: None,
+        routine_s: None,
+        cup_miss_nominal_mm: cup_miss_mm(&planner.arm, &true_arm, planner.block_size_mm),
+        cup_miss_planner_mm: 0.0,
+        hidden_zero_deg: hidden.zero_rad.map(f64::to_degrees),
+        fitted_zero_deg: None,
+        hidden_link_mm: hidden.link_mm,
+        fitted_link_mm: None,
+    };
+    if options.calibrate_arm {
+        let (fit, transfers, routine_s) = calibrate_arm(&ctx, rig_seed)?;
+        calibrated_planner = planner
+            .clone()
+            .with_arm_errors(&fit.errors)
+            .map_err(EvalError::Cell)?;
+        ctx.planner = &calibrated_planner;
+        arm.calibrated = true;
+        arm.transfers = transfers;
+        arm.rms_nominal_mm = Some(fit.rms_nominal_mm);
+        arm.rms_fitted_mm = Some(fit.rms_fitted_mm);
+        arm.routine_s = Some(routine_s);
+        arm.fitted_zero_deg = Some(fit.errors.zero_rad.map(f64::to_degrees));
+        arm.fitted_link_mm = Some(fit.errors.link_mm);
+    }
+    arm.cup_miss_planner_mm = cup_miss_mm(&ctx.planner.arm, &true_arm, planner.block_size_mm);
     let specs = options.scene_specs();
     progress(Progress::Scenes {
         done: 0,
@@ -383,6 +434,7 @@ pub fn evaluate_stack(
             fiducials_matched: lab.fiducials_matched,
             training_blocks: lab.training_blocks,
         },
+        arm,
         per_scene: outcomes,
     })
 }

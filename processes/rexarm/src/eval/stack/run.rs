@@ -8,7 +8,7 @@ use render::{CellGeometry, Renderer, Rig, random_lighting};
 use rt_config::CellConfig;
 use serde::Serialize;
 use shared_types::{BlockColor, Commander, DEFAULT_LEASE_MS, TaskStep, TrajectoryV2};
-use task_planner::{Inputs, LogEvent, Planner, PlannerConfig, Task};
+use task_planner::{Inputs, Job, LogEvent, Planner, PlannerConfig, Task};
 use virtual_cell::physics::TimedEvent;
 use world::{EventCounts, Scene, SceneOptions, WorldConfig, WorldEvent};
 
@@ -43,6 +43,9 @@ pub struct RunContext<'a> {
     pub task: Task,
     /// The hidden camera.
     pub rig: &'a Rig,
+    /// The hidden true arm (the world's, the camera's and the servos' load; the planner has
+    /// only the nominal arm or its calibration of this one).
+    pub true_arm: &'a kinematics::Arm,
     /// The renderer's cell.
     pub geometry: &'a CellGeometry,
     /// The lab's calibration of the hidden camera.
@@ -151,8 +154,19 @@ pub fn world_scene(cell: &CellConfig, spec: &SceneSpec) -> Result<Scene, EvalErr
 
 /// Runs one scene to the planner's end (or the timeout) and scores it.
 pub fn run_scene(ctx: &RunContext<'_>, spec: &SceneSpec) -> Result<SceneOutcome, EvalError> {
+    let job = Job::Task(Box::new(Planner::new(ctx.planner.clone(), ctx.task, 1)));
+    run_job(ctx, spec, job).map(|(outcome, _)| outcome)
+}
+
+/// Runs `job` on the scene of `spec` to its end (or the timeout) and scores it as the task of
+/// `ctx`; the job comes back with what it found (an arm calibration's fit).
+pub fn run_job(
+    ctx: &RunContext<'_>,
+    spec: &SceneSpec,
+    mut planner: Job,
+) -> Result<(SceneOutcome, Job), EvalError> {
     let scene = world_scene(ctx.cell, spec)?;
-    let mut cell = LockstepCell::new(ctx.cell, &scene, T0_NS)?;
+    let mut cell = LockstepCell::new(ctx.cell, &scene, T0_NS, ctx.true_arm)?;
     let start: Vec<[f64; 3]> = cell.world().world().blocks().map(|b| b.centre_mm).collect();
     let rate_hz = u64::from(ctx.cell.camera().rate_hz.max(1));
     let frame_ns = 1_000_000_000 / rate_hz;
@@ -173,7 +187,6 @@ pub fn run_scene(ctx: &RunContext<'_>, spec: &SceneSpec) -> Result<SceneOutcome,
     if ctx.trace {
         camera = camera.with_trace();
     }
-    let mut planner = Planner::new(ctx.planner.clone(), ctx.task, 1);
     let period = cell.period_ns();
     let end_ns = T0_NS + ctx.timeout_ns;
     let mut t = T0_NS;
@@ -335,7 +348,7 @@ pub fn run_scene(ctx: &RunContext<'_>, spec: &SceneSpec) -> Result<SceneOutcome,
         .count();
     let core_status = cell.status().copied().unwrap_or_default();
     let cam = camera.counters();
-    Ok(SceneOutcome {
+    let outcome = SceneOutcome {
         index: spec.index,
         seed: spec.seed,
         pre_stacked: spec.pre_stacked,
@@ -365,7 +378,8 @@ pub fn run_scene(ctx: &RunContext<'_>, spec: &SceneSpec) -> Result<SceneOutcome,
         tracking,
         simulated_s: (t - T0_NS) as f64 / 1e9,
         trace,
-    })
+    };
+    Ok((outcome, planner))
 }
 
 /// How a scene ended, for [`judge`].

@@ -140,8 +140,8 @@ impl Default for FitOptions {
     /// 1 mm and 1 deg.
     fn default() -> Self {
         Self {
-            zero_sigma_rad: 1.3f64.to_radians(),
-            link_sigma_mm: 0.9,
+            zero_sigma_rad: 0.87f64.to_radians(),
+            link_sigma_mm: 0.3,
             xy_sigma_mm: 1.0,
             yaw_sigma_rad: 1.0f64.to_radians(),
             iterations: 20,
@@ -254,6 +254,59 @@ pub fn fit(nominal: &Arm, transfers: &[Transfer], opts: &FitOptions) -> Result<F
             return Err(FitError::NonFinite { index });
         }
     }
+    // A transfer the model cannot explain (a block nudged by the cup before it sealed, or
+    // knocked after it was set down) would pull the fit: fit, drop what misses by more than
+    // three times the median miss (and 3 mm), fit again on the rest.
+    let all: Vec<usize> = (0..transfers.len()).collect();
+    let mut p = solve(nominal, transfers, &all, opts)?;
+    let arm = ArmErrors::from_params(&p).apply(nominal)?;
+    let misses: Vec<f64> = transfers
+        .iter()
+        .map(|t| {
+            let e = residual(&arm, t);
+            e[0].hypot(e[1])
+        })
+        .collect();
+    let mut sorted = misses.clone();
+    sorted.sort_by(f64::total_cmp);
+    let limit = (3.0 * sorted[sorted.len() / 2]).max(3.0);
+    let kept: Vec<usize> = all
+        .iter()
+        .copied()
+        .filter(|&i| misses[i] <= limit)
+        .collect();
+    if kept.len() < transfers.len() && kept.len() >= MIN_TRANSFERS {
+        p = solve(nominal, transfers, &kept, opts)?;
+    }
+    let errors = ArmErrors::from_params(&p);
+    let fitted = errors.apply(nominal)?;
+    let residuals: Vec<[f64; 3]> = transfers.iter().map(|t| residual(&fitted, t)).collect();
+    let rms = |res: &[[f64; 3]]| {
+        (res.iter().map(|e| e[0] * e[0] + e[1] * e[1]).sum::<f64>() / res.len() as f64).sqrt()
+    };
+    let nominal_res: Vec<[f64; 3]> = transfers.iter().map(|t| residual(nominal, t)).collect();
+    Ok(Fit {
+        errors,
+        rms_nominal_mm: rms(&nominal_res),
+        rms_fitted_mm: rms(&residuals),
+        max_fitted_mm: residuals
+            .iter()
+            .map(|e| e[0].hypot(e[1]))
+            .fold(0.0, f64::max),
+        residuals,
+    })
+}
+
+mod file;
+pub use file::{ArmCalibrationFile, MAX_LINK_ERROR_MM, MAX_ZERO_OFFSET_DEG, load_arm};
+
+/// Gauss-Newton on the weighted residuals of the transfers `use_` and the prior.
+fn solve(
+    nominal: &Arm,
+    transfers: &[Transfer],
+    use_: &[usize],
+    opts: &FitOptions,
+) -> Result<[f64; PARAMETERS], FitError> {
     let weights = [
         1.0 / opts.xy_sigma_mm,
         1.0 / opts.xy_sigma_mm,
@@ -266,19 +319,19 @@ pub fn fit(nominal: &Arm, transfers: &[Transfer], opts: &FitOptions) -> Result<F
             opts.link_sigma_mm
         }
     });
-    let rows = 3 * transfers.len() + PARAMETERS;
+    let rows = 3 * use_.len() + PARAMETERS;
     // The weighted residual vector of the parameters `p`: observations, then the prior.
     let weighted = |p: &[f64; PARAMETERS]| -> Result<DVector<f64>, FitError> {
         let arm = ArmErrors::from_params(p).apply(nominal)?;
         let mut r = DVector::zeros(rows);
-        for (k, t) in transfers.iter().enumerate() {
+        for (k, t) in use_.iter().map(|&i| &transfers[i]).enumerate() {
             let e = residual(&arm, t);
             for j in 0..3 {
                 r[3 * k + j] = weights[j] * e[j];
             }
         }
         for j in 0..PARAMETERS {
-            r[3 * transfers.len() + j] = prior[j] * p[j];
+            r[3 * use_.len() + j] = prior[j] * p[j];
         }
         Ok(r)
     };
@@ -311,23 +364,7 @@ pub fn fit(nominal: &Arm, transfers: &[Transfer], opts: &FitOptions) -> Result<F
             break;
         }
     }
-    let errors = ArmErrors::from_params(&p);
-    let fitted = errors.apply(nominal)?;
-    let residuals: Vec<[f64; 3]> = transfers.iter().map(|t| residual(&fitted, t)).collect();
-    let rms = |res: &[[f64; 3]]| {
-        (res.iter().map(|e| e[0] * e[0] + e[1] * e[1]).sum::<f64>() / res.len() as f64).sqrt()
-    };
-    let nominal_res: Vec<[f64; 3]> = transfers.iter().map(|t| residual(nominal, t)).collect();
-    Ok(Fit {
-        errors,
-        rms_nominal_mm: rms(&nominal_res),
-        rms_fitted_mm: rms(&residuals),
-        max_fitted_mm: residuals
-            .iter()
-            .map(|e| e[0].hypot(e[1]))
-            .fold(0.0, f64::max),
-        residuals,
-    })
+    Ok(p)
 }
 
 #[cfg(test)]

@@ -35,7 +35,7 @@ pub fn hidden_arm_errors(seed: u64) -> ArmErrors {
 }
 
 /// The true arm of a cell: `nominal` with the hidden error of `seed`, or `nominal` itself when
-/// `seed` is `None` (`--exact-arm`, for debugging).
+/// `seed` is `None` (no `--hidden-arm`).
 ///
 /// # Errors
 ///

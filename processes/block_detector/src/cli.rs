@@ -29,6 +29,10 @@ pub struct Cli {
     /// the cell config.
     #[arg(long, value_name = "FILE")]
     pub colors: Option<PathBuf>,
+    /// An arm calibration (`task_planner --task calibrate-arm`'s file): mask the arm out of the
+    /// picture where that arm is, not where the nominal tables put it.
+    #[arg(long, value_name = "FILE")]
+    pub arm_calib: Option<PathBuf>,
 }
 
 /// `NAME` in the directory of the cell config.

@@ -146,7 +146,13 @@ fn run_inner(cli: &Cli) -> Result<(), Failure> {
         colors_path.display(),
         colors.file().classes.len()
     );
-    let mut finder = core::BlockFinder::new(colors, params, cell.arm().clone());
+    let arm = match &cli.arm_calib {
+        Some(path) => {
+            kinematics::calibration::load_arm(path, cell.arm()).map_err(Failure::input)?
+        }
+        None => cell.arm().clone(),
+    };
+    let mut finder = core::BlockFinder::new(colors, params, arm);
     let node = proc_shell::node().map_err(Failure::runtime)?;
     // iceoryx2 installs its SIGINT/SIGTERM handler on the first wait: do it now, before
     // `ready:`, so that a signal from then on stops the process cleanly.

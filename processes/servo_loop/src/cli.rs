@@ -28,6 +28,10 @@ pub struct Args {
     /// Refuse plans whose `stamp_ns` is older than this when they arrive, ms.
     #[arg(long, default_value_t = 1_000)]
     pub max_plan_age_ms: u64,
+    /// An arm calibration (`task_planner --task calibrate-arm`'s file): check plans' clearances
+    /// on the arm it found, the one the planner plans with, not the nominal tables.
+    #[arg(long, value_name = "FILE")]
+    pub arm_calib: Option<PathBuf>,
 }
 
 #[cfg(test)]

@@ -101,7 +101,11 @@ pub fn run(args: &Args) -> Result<(), RunError> {
         max_plan_age_ns: args.max_plan_age_ms.saturating_mul(1_000_000),
         ..CoreOptions::default()
     };
-    let cfg = CoreConfig::from_cell(&cell, &options).map_err(|e| RunError::Config(e.into()))?;
+    let mut cfg = CoreConfig::from_cell(&cell, &options).map_err(|e| RunError::Config(e.into()))?;
+    if let Some(path) = &args.arm_calib {
+        cfg.limits.arm = kinematics::calibration::load_arm(path, cell.arm())
+            .map_err(|e| RunError::Config(anyhow::anyhow!(e)))?;
+    }
     let names = ServiceNames::new(&args.namespace).map_err(|e| RunError::Config(e.into()))?;
     let limits = cfg.limits.clone();
     let core = Core::new(cfg).map_err(|e| RunError::Config(e.into()))?;

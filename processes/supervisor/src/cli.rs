@@ -91,15 +91,16 @@ pub struct Args {
     /// frame (nominal intrinsics) instead of using the lab's calibration.
     #[arg(long, conflicts_with = "calib")]
     pub auto_calibrate: bool,
-    /// The planner's arm calibration (`task_planner --arm-calib`). Without it, on the virtual
-    /// cell the lab's calibration of its arm is made first (`rexarm calibrate arm`, into
-    /// RUN/sim/arm_calibration.toml); on the real cell the planner plans with the nominal arm.
+    /// The arm calibration for the planner, the servo loop and the detector (`--arm-calib`).
+    /// Without it, on the virtual cell with `--hidden-arm` the lab's calibration of its arm is
+    /// made first (`rexarm calibrate arm`, into RUN/sim/arm_calibration.toml); otherwise the
+    /// nominal arm is used.
     #[arg(long, value_name = "FILE")]
     pub arm_calib: Option<PathBuf>,
-    /// The virtual cell's arm exactly the config's (`virtual_cell --exact-arm`; no arm
-    /// calibration is made): for debugging.
+    /// The virtual cell's arm with a hidden error (`virtual_cell --hidden-arm`), which the lab
+    /// calibrates before the set starts unless `--arm-calib` is given.
     #[arg(long, conflicts_with = "real")]
-    pub exact_arm: bool,
+    pub hidden_arm: bool,
     /// The virtual cell's seed (`virtual_cell --seed`: its camera's hidden rig, its arm's
     /// hidden error, the fault injector, the room's light); the lab calibrates that camera
     /// and that arm.
@@ -177,7 +178,7 @@ impl Args {
 
     /// Where the lab's calibration of the virtual arm goes, when the run makes one.
     fn lab_arm_file(&self) -> Option<PathBuf> {
-        (!self.real && self.arm_calib.is_none() && !self.exact_arm)
+        (!self.real && self.arm_calib.is_none() && self.hidden_arm)
             .then(|| self.run_dir.join("sim").join("arm_calibration.toml"))
     }
 
@@ -260,21 +261,27 @@ impl Args {
             if let Some(seed) = self.scene_seed {
                 a.extend(["--scene-seed".to_owned(), seed.to_string()]);
             }
-            if self.exact_arm {
-                a.push("--exact-arm".to_owned());
+            if self.hidden_arm {
+                a.push("--hidden-arm".to_owned());
             }
             push(VIRTUAL_CELL, Role::Service, a);
         }
         let ports = path_arg(&sim.join("ports.toml"));
-        push(
-            SERVO_LOOP,
-            Role::Service,
-            if self.real {
-                base(&[])
-            } else {
-                base(&["--ports", &ports])
-            },
-        );
+        // The arm calibration: the planner plans with it, the servo loop checks plans on it,
+        // the detector masks the arm where it is.
+        let arm: Vec<String> = self
+            .arm_calib
+            .clone()
+            .or_else(|| self.lab_arm_file())
+            .map(|f| vec!["--arm-calib".to_owned(), path_arg(&f)])
+            .unwrap_or_default();
+        let mut servo = if self.real {
+            base(&[])
+        } else {
+            base(&["--ports", &ports])
+        };
+        servo.extend(arm.iter().cloned());
+        push(SERVO_LOOP, Role::Service, servo);
         push(
             CAMERA_INGEST,
             Role::Service,
@@ -289,23 +296,19 @@ impl Args {
             .clone()
             .or_else(|| self.lab_calibration_file())
             .map(|p| path_arg(&p));
-        push(
-            BLOCK_DETECTOR,
-            Role::Service,
-            match &calib {
-                Some(f) => base(&["--calib", f]),
-                None => base(&["--auto-calibrate"]),
-            },
-        );
+        let mut detector = match &calib {
+            Some(f) => base(&["--calib", f]),
+            None => base(&["--auto-calibrate"]),
+        };
+        detector.extend(arm.iter().cloned());
+        push(BLOCK_DETECTOR, Role::Service, detector);
         if !self.no_planner {
             let summary = path_arg(&self.run_dir.join("summary.json"));
             let mut a = base(&["--task", self.task.as_str(), "--summary", &summary]);
             if !self.colors.is_empty() {
                 a.extend(["--colors".to_owned(), self.colors.join(",")]);
             }
-            if let Some(f) = self.arm_calib.clone().or_else(|| self.lab_arm_file()) {
-                a.extend(["--arm-calib".to_owned(), path_arg(&f)]);
-            }
+            a.extend(arm.iter().cloned());
             push(TASK_PLANNER, Role::Task, a);
         }
         for e in &self.extra {
@@ -360,6 +363,7 @@ mod tests {
             "ns1",
             "--scene-seed",
             "7",
+            "--hidden-arm",
             "--task",
             "pick-stack",
             "--colors",
@@ -372,16 +376,16 @@ mod tests {
         let args = |i: usize| l[i].args.join(" ");
         assert_eq!(
             args(0),
-            "--config c.toml --namespace ns1 --run-dir R/sim --seed 1 --scene-seed 7"
+            "--config c.toml --namespace ns1 --run-dir R/sim --seed 1 --scene-seed 7 --hidden-arm"
         );
         assert_eq!(
             args(1),
-            "--config c.toml --namespace ns1 --ports R/sim/ports.toml"
+            "--config c.toml --namespace ns1 --ports R/sim/ports.toml --arm-calib R/sim/arm_calibration.toml"
         );
         assert_eq!(args(2), "--config c.toml --namespace ns1 --source virtual");
         assert_eq!(
             args(3),
-            "--config c.toml --namespace ns1 --calib R/sim/calibration.toml"
+            "--config c.toml --namespace ns1 --calib R/sim/calibration.toml --arm-calib R/sim/arm_calibration.toml"
         );
         // The lab calibrates the virtual camera and the virtual arm into those files first.
         let pre = a.preludes(Path::new("/b"));
@@ -443,15 +447,14 @@ mod tests {
 
     #[test]
     fn the_virtual_camera_may_calibrate_itself_or_load_a_file() {
-        let a = parse(&["--auto-calibrate", "--cell-seed", "4", "--exact-arm"]);
+        let a = parse(&["--auto-calibrate", "--cell-seed", "4"]);
         assert!(a.preludes(Path::new("/b")).is_empty());
         let l = a.launches(Path::new("/b")).unwrap();
-        assert!(l[0].args.ends_with(&[
-            "--seed".to_owned(),
-            "4".to_owned(),
-            "--exact-arm".to_owned()
-        ]));
-        assert!(!l[4].args.contains(&"--arm-calib".to_owned()));
+        assert!(l[0].args.ends_with(&["--seed".to_owned(), "4".to_owned()]));
+        assert!(
+            l.iter()
+                .all(|l| !l.args.contains(&"--arm-calib".to_owned()))
+        );
         assert!(l[3].args.ends_with(&["--auto-calibrate".to_owned()]));
         let a = parse(&["--calib", "cal.toml", "--arm-calib", "arm.toml"]);
         assert!(a.preludes(Path::new("/b")).is_empty());
@@ -463,7 +466,8 @@ mod tests {
         let l = a.launches(Path::new("/b")).unwrap();
         assert!(
             l[3].args
-                .ends_with(&["--calib".to_owned(), "cal.toml".to_owned()])
+                .join(" ")
+                .ends_with("--calib cal.toml --arm-calib arm.toml")
         );
         assert!(Args::try_parse_from(["supervisor", "--calib", "c", "--auto-calibrate"]).is_err());
     }

@@ -256,6 +256,7 @@ fn launches_in_order_echoes_the_planner_stops_in_reverse_and_exits_with_its_resu
     let mut sup = f.start(&[
         "--scene-seed",
         "5",
+        "--hidden-arm",
         "--task",
         "pick-stack",
         "--colors",
@@ -293,7 +294,7 @@ fn launches_in_order_echoes_the_planner_stops_in_reverse_and_exits_with_its_resu
     assert_eq!(
         args("virtual_cell").trim(),
         format!(
-            "--config {c} --namespace {ns} --run-dir {}/sim --seed 1 --scene-seed 5",
+            "--config {c} --namespace {ns} --run-dir {}/sim --seed 1 --scene-seed 5 --hidden-arm",
             run.display()
         )
     );
@@ -309,7 +310,7 @@ fn launches_in_order_echoes_the_planner_stops_in_reverse_and_exits_with_its_resu
     assert_eq!(
         args("servo_loop").trim(),
         format!(
-            "--config {c} --namespace {ns} --ports {}/sim/ports.toml",
+            "--config {c} --namespace {ns} --ports {}/sim/ports.toml --arm-calib {arm}",
             run.display()
         )
     );
@@ -317,7 +318,7 @@ fn launches_in_order_echoes_the_planner_stops_in_reverse_and_exits_with_its_resu
     assert!(
         args("block_detector")
             .trim()
-            .ends_with(&format!("--calib {cal}")),
+            .ends_with(&format!("--calib {cal} --arm-calib {arm}")),
         "{}",
         args("block_detector")
     );
@@ -521,10 +522,11 @@ fn a_failed_lab_calibration_stops_the_run_before_anything_starts() {
         "{out}"
     );
     assert_eq!(f.order(), [("rexarm".to_owned(), "start".to_owned())]);
-    // With calibration files given, or --auto-calibrate and --exact-arm, there is no lab step.
+    // With a calibration file given, or --auto-calibrate (and no --hidden-arm), there is no lab
+    // step.
     for extra in [
-        ["--arm-calib", "a.toml", "--calib", "c.toml"].as_slice(),
-        &["--exact-arm", "--auto-calibrate"],
+        ["--calib", "c.toml", "--arm-calib", "a.toml"].as_slice(),
+        &["--auto-calibrate"],
     ] {
         let f = Fixture::new("sup-nolab", &[]);
         let mut sup = f.start(&[&["--no-planner"], extra].concat());

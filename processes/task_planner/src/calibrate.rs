@@ -1,21 +1,20 @@
 //! The arm calibration routine (`--task calibrate-arm`): blocks placed and seen.
 //!
-//! [`TOWER`] blocks are stacked at one site, then moved top first onto the next site (so the
-//! order flips and no block has to be set aside), over [`SITES_MM`]: twelve transfers with the
-//! cup at three heights, at four places around the base. The heights are what tell the
-//! shoulder's zero from the wrist's: both shift a block sideways, but only the shoulder's shift
-//! changes with the height of the cup. Towers no higher than the top placements go
-//! (`[task] top_place_layers`): a side placement turns the held face away from the top.
+//! [`TOWER`] blocks are stacked at a site near the base, then set out top first in a line far
+//! out, then stacked again elsewhere, and so on over [`STAGES`]: fifteen transfers with the cup
+//! at three heights and from 130 to 190 mm out, around the base. The heights are what tell the
+//! shoulder's zero from the wrist's (both shift a block sideways, but only the shoulder's shift
+//! changes with the height of the cup), the radii what tell the base's from the forearm roll's.
+//! Towers no higher than the top placements go (`[task] top_place_layers`): a side placement
+//! turns the held face away from the top.
 //!
 //! Each move is a [`Transfer`] (the block seen, the joints at seal and release, the block seen
 //! again); [`kinematics::calibration::fit`] then finds the arm's joint zero offsets and link
 //! errors. The stages are the planner's own stack task with the stack site and the colours
 //! changed, so every check and recovery of a task applies.
 
-use std::path::Path;
-
+pub use kinematics::calibration::ArmCalibrationFile;
 use kinematics::calibration::{ArmErrors, Fit, FitOptions, Transfer, fit};
-use serde::{Deserialize, Serialize};
 use shared_types::{BlockColor, TaskKind, TaskStep};
 
 use crate::config::PlannerConfig;
@@ -23,14 +22,25 @@ use crate::core::{Inputs, Outputs, Planner};
 use crate::events::LogEvent;
 use crate::task::Task;
 
-/// Where the three blocks are stacked, in turn, world x, y, mm: around the base (base offsets
-/// show as a turn), near and far (the elbow), clear of the stack site and the buffer of the
-/// default cell.
-pub const SITES_MM: [[f64; 2]; 4] = [
-    [-100.0, 90.0],
-    [60.0, -140.0],
-    [-150.0, -40.0],
-    [90.0, 110.0],
+/// One stage of the routine: where the blocks go.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Stage {
+    /// Stacked at a site, world x, y, mm (the cup at three heights).
+    Tower([f64; 2]),
+    /// In a line on the board: centre (world x, y, mm) and direction (rad), far out (the cup
+    /// at the radius a tower cannot be built at, which tells the base's zero from the wrist's).
+    Line([f64; 2], f64),
+}
+
+/// The stages, in order: towers near the base and lines far out, around it (base offsets show as
+/// a turn growing with the radius, the wrist's as one that does not), clear of the stack site
+/// and the buffer of the default cell.
+pub const STAGES: [Stage; 5] = [
+    Stage::Tower([-100.0, 90.0]),
+    Stage::Line([0.0, 185.0], 0.0),
+    Stage::Tower([60.0, -140.0]),
+    Stage::Line([-40.0, -180.0], 0.0),
+    Stage::Tower([-150.0, -40.0]),
 ];
 
 /// Blocks in each tower.
@@ -73,6 +83,9 @@ impl ArmCalibrator {
         })
     }
 
+    /// The planner of stage `stage`: the k-th tower's colours, bottom first, are `colors`,
+    /// reversed for every odd k, and a line after it takes them top first, so nothing has to be
+    /// set aside.
     fn stage_planner(
         cfg: &PlannerConfig,
         colors: &[BlockColor],
@@ -80,12 +93,32 @@ impl ArmCalibrator {
         first_plan_id: u64,
     ) -> Planner {
         let mut c = cfg.clone();
-        c.stack_xy_mm = SITES_MM[stage];
+        // A block is set down to see where it lands: wherever it stands on the one below
+        // counts (up to 0.45 of a block off, the planner's side-placement bound), or the arm's
+        // own error, the very thing measured, would have it placed again and again.
+        c.tuning.place_tolerance_mm = c.tuning.place_tolerance_mm.max(0.45 * c.block_size_mm);
         c.colors = colors.to_vec();
-        if stage % 2 == 1 {
+        let towers_before = STAGES[..stage]
+            .iter()
+            .filter(|s| matches!(s, Stage::Tower(_)))
+            .count();
+        if towers_before % 2 == 1 {
             c.colors.reverse();
         }
-        Planner::new(c, Task::Stack, first_plan_id)
+        match STAGES[stage] {
+            Stage::Tower(xy) => {
+                c.stack_xy_mm = xy;
+                Planner::new(c, Task::Stack, first_plan_id)
+            }
+            Stage::Line(centre_mm, angle_rad) => {
+                c.tuning.line = crate::config::LineSpec {
+                    centre_mm,
+                    angle_rad,
+                    ..c.tuning.line
+                };
+                Planner::new(c, Task::Line, first_plan_id)
+            }
+        }
     }
 
     /// Whether the routine ended (fitted, or failed).
@@ -130,7 +163,7 @@ impl ArmCalibrator {
             if self.planner.task_step() == TaskStep::Failed {
                 let why = out.status.message().unwrap_or("").to_owned();
                 self.result = Some(Err(format!("stage {}: {why}", self.stage + 1)));
-            } else if self.stage + 1 < SITES_MM.len() {
+            } else if self.stage + 1 < STAGES.len() {
                 self.stage += 1;
                 let next = self.planner.next_plan_id();
                 self.planner = Self::stage_planner(&self.cfg, &self.colors, self.stage, next);
@@ -164,94 +197,6 @@ impl ArmCalibrator {
         out.status.task = TaskKind::CalibrateArm.code();
         out.status.elapsed_ns = now_ns.saturating_sub(started);
         out
-    }
-}
-
-/// An arm calibration as a file: what the planner loads with `--arm-calib`.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct ArmCalibrationFile {
-    /// Physical joint angle minus the servo's reading, per joint (base first), deg.
-    pub zero_offset_deg: [f64; 6],
-    /// True minus nominal length of l01, l2, l34, d56, a6, mm.
-    pub link_error_mm: [f64; 5],
-    /// Transfers the fit used.
-    pub transfers: usize,
-    /// RMS miss of the nominal arm's prediction over them, mm.
-    pub rms_nominal_mm: f64,
-    /// ... and of the fitted arm's, mm.
-    pub rms_fitted_mm: f64,
-}
-
-/// Largest zero offset a calibration file may hold, deg: more is a wrong file, not an arm.
-pub const MAX_ZERO_OFFSET_DEG: f64 = 10.0;
-/// Largest link error a calibration file may hold, mm.
-pub const MAX_LINK_ERROR_MM: f64 = 10.0;
-
-impl ArmCalibrationFile {
-    /// The file of a fit from `transfers` transfers.
-    pub fn from_fit(fit: &Fit, transfers: usize) -> Self {
-        Self {
-            zero_offset_deg: fit.errors.zero_rad.map(f64::to_degrees),
-            link_error_mm: fit.errors.link_mm,
-            transfers,
-            rms_nominal_mm: fit.rms_nominal_mm,
-            rms_fitted_mm: fit.rms_fitted_mm,
-        }
-    }
-
-    /// The errors it holds.
-    pub fn errors(&self) -> ArmErrors {
-        ArmErrors {
-            zero_rad: self.zero_offset_deg.map(f64::to_radians),
-            link_mm: self.link_error_mm,
-        }
-    }
-
-    /// The file as TOML, with a header saying what it is.
-    pub fn to_toml(&self) -> String {
-        let body = toml::to_string(self).unwrap_or_default();
-        format!(
-            "# rexarm arm calibration (task_planner --task calibrate-arm): the arm's joint zero\n\
-             # offsets and link-length errors against config/cell.toml's [arm], found from\n\
-             # blocks it placed and the camera saw. Load it with task_planner --arm-calib.\n{body}"
-        )
-    }
-
-    /// Parses and checks a file's text; `path` names it in errors.
-    ///
-    /// # Errors
-    ///
-    /// A message naming the file and the key: bad TOML, a value not finite or out of range.
-    pub fn parse(text: &str, path: &Path) -> Result<Self, String> {
-        let file: Self = toml::from_str(text).map_err(|e| format!("{}: {e}", path.display()))?;
-        for (i, v) in file.zero_offset_deg.iter().enumerate() {
-            if !(v.is_finite() && v.abs() <= MAX_ZERO_OFFSET_DEG) {
-                return Err(format!(
-                    "{}: zero_offset_deg[{i}] = {v}: must be finite and within +-{MAX_ZERO_OFFSET_DEG} deg",
-                    path.display()
-                ));
-            }
-        }
-        for (i, v) in file.link_error_mm.iter().enumerate() {
-            if !(v.is_finite() && v.abs() <= MAX_LINK_ERROR_MM) {
-                return Err(format!(
-                    "{}: link_error_mm[{i}] = {v}: must be finite and within +-{MAX_LINK_ERROR_MM} mm",
-                    path.display()
-                ));
-            }
-        }
-        Ok(file)
-    }
-
-    /// Reads and checks `path`.
-    ///
-    /// # Errors
-    ///
-    /// A message naming the file: unreadable, or [`ArmCalibrationFile::parse`]'s.
-    pub fn load(path: &Path) -> Result<Self, String> {
-        let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
-        Self::parse(&text, path)
     }
 }
 

@@ -138,9 +138,9 @@ impl Args {
     pub fn job(&self, cfg: PlannerConfig, first_plan_id: u64) -> Result<crate::Job, SetupError> {
         let cfg = match &self.arm_calib {
             Some(path) => {
-                let file = crate::ArmCalibrationFile::load(path).map_err(SetupError::ArmCalib)?;
-                cfg.with_arm_errors(&file.errors())
-                    .map_err(|e| SetupError::ArmCalib(format!("{}: {e}", path.display())))?
+                let arm = kinematics::calibration::load_arm(path, &cfg.arm)
+                    .map_err(SetupError::ArmCalib)?;
+                PlannerConfig { arm, ..cfg }
             }
             None => cfg,
         };

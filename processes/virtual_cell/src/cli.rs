@@ -100,17 +100,18 @@ pub struct Args {
     /// only: nothing under test may read it).
     #[arg(long, value_name = "FILE")]
     pub write_truth: Option<PathBuf>,
-    /// The arm exactly as the config gives it. By default the world, the camera and the servos'
-    /// load use a hidden true arm drawn from --seed (world::hidden_arm_errors: joint zeros up
-    /// to 1.5 deg off, links up to 1 mm), as a real arm is off its table; debugging only.
+    /// A hidden true arm drawn from --seed (world::hidden_arm_errors: joint zeros up to 1.5 deg
+    /// off, links up to 1 mm), as a real arm is off its table: the world, the camera and the
+    /// servos' load use it, the planner needs an arm calibration. Off, the arm is exactly the
+    /// config's.
     #[arg(long)]
-    pub exact_arm: bool,
+    pub hidden_arm: bool,
 }
 
 impl Args {
-    /// The seed of the hidden arm error, `None` with `--exact-arm`.
+    /// The seed of the hidden arm error, `None` without `--hidden-arm`.
     pub fn arm_seed(&self) -> Option<u64> {
-        (!self.exact_arm).then_some(self.seed)
+        self.hidden_arm.then_some(self.seed)
     }
 
     /// The true arm of this cell: the config's with the hidden error of `--seed`.

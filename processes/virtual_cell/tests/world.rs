@@ -273,8 +273,6 @@ fn the_cup_picks_a_block_lifts_it_and_lets_go_after_the_release_delay() {
     let names = ServiceNames::isolated("vc-world-pick").unwrap();
     let config = cell_config();
     let release_ns = u64::from(config.gripper().release_delay_ms) * 1_000_000;
-    // The cup is set over the block by raw goals from the nominal IK: the arm's hidden error
-    // would put it millimetres off centre, and this test is about the seal, not the arm.
     let cell = Cell::start_camera(&[
         "--namespace",
         names.namespace(),
@@ -284,7 +282,6 @@ fn the_cup_picks_a_block_lifts_it_and_lets_go_after_the_release_delay() {
         "0",
         "--arduino-boot-ms",
         "100",
-        "--exact-arm",
     ]);
     let mut truth = Truth::open(&names);
     let first = truth.next(0, Duration::from_secs(60));

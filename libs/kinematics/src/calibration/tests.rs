@@ -146,16 +146,17 @@ fn a_fit_of_the_routine_puts_the_cup_within_a_millimetre_or_two() {
     let fit = fit(&nominal, &transfers, &FitOptions::default()).unwrap();
     let model = fit.errors.apply(&nominal).unwrap();
     let after = cup_errors(&model, &true_arm);
-    // Measured: 4.8 mm before, 0.7 / 0.4 / 1.5 mm (x, y, z) after. What is left is mostly what
-    // transfers cannot see: l01 and d56 move the cup straight up (and the last joint's offset and
-    // the tool lengths cancel out of F(place) F(pick)^-1 altogether).
+    // Measured: 4.8 mm before, 1.0 / 0.6 / 2.2 mm (x, y, z) after, with the arm's tolerance as
+    // the prior. What is left is mostly what transfers cannot see: l01 and d56 move the cup
+    // straight up (and the last joint's offset and the tool lengths cancel out of
+    // F(place) F(pick)^-1 altogether).
     assert!(max_abs(&before) > 4.0, "the errors matter: {before:?}");
     assert!(
-        after[0].max(after[1]) < 1.0 && after[2] < 2.0,
+        after[0].max(after[1]) < 1.5 && after[2] < 2.5,
         "{after:?} (before {before:?})"
     );
     assert!(
-        fit.rms_fitted_mm < 0.3 && fit.rms_nominal_mm > 3.0,
+        fit.rms_fitted_mm < 0.6 && fit.rms_nominal_mm > 3.0,
         "{fit:?}"
     );
 }

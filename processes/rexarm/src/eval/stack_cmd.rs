@@ -65,13 +65,13 @@ pub struct EvalStackArgs {
     /// Write the deterministic report (JSON, without the wall-clock figures) to this file.
     #[arg(long)]
     pub out: Option<PathBuf>,
-    /// The world's arm exactly the config's: no hidden joint zero offsets or link errors
-    /// (world::hidden_arm_errors, on by default like the hidden camera); for debugging.
+    /// A hidden true arm per run, drawn from the camera's seed (world::hidden_arm_errors: joint
+    /// zeros up to 1.5 deg off, links up to 1 mm), which the lab calibrates first (the
+    /// planner's calibrate-arm routine in a lockstep cell of it). Off, the arm is the config's.
     #[arg(long)]
-    pub exact_arm: bool,
-    /// Skip the lab's arm calibration (the planner's calibrate-arm routine, run first in a
-    /// lockstep cell of the same hidden arm): the planner plans with the nominal arm.
-    #[arg(long)]
+    pub hidden_arm: bool,
+    /// With --hidden-arm: skip the lab's arm calibration; the planner plans with the nominal arm.
+    #[arg(long, requires = "hidden_arm")]
     pub no_arm_calibration: bool,
 }
 
@@ -86,7 +86,7 @@ pub fn eval_stack(config: &Path, a: &EvalStackArgs) -> Result<String, CliError> 
     options.colors.clone_from(&a.colors);
     options.pre_stacked_fraction = a.pre_stacked_fraction;
     options.timeout_s = a.timeout_s;
-    options.exact_arm = a.exact_arm;
+    options.exact_arm = !a.hidden_arm;
     options.calibrate_arm = !a.no_arm_calibration;
     options.trace = a.trace;
     options.planner_start_ms = a.planner_start_ms;
@@ -226,7 +226,7 @@ fn text_report(r: &StackEvalReport, clock: &WallClock, threads: usize, verbose: 
         s,
         "arm: {}, {}; the cup misses by up to {:.1} mm with the nominal arm, {:.1} mm with the planner's",
         if a.exact {
-            "exact (--exact-arm)"
+            "exact (no --hidden-arm)"
         } else {
             "hidden error of the cell's seed"
         },

@@ -155,7 +155,7 @@ fn truth_text(
     }
     let _ = writeln!(text, "rig: {:#?}", renderer.truth_rig());
     let arm = args.arm_seed().map(world::hidden_arm_errors);
-    let _ = writeln!(text, "arm errors (None: --exact-arm): {arm:#?}");
+    let _ = writeln!(text, "arm errors (None: no --hidden-arm): {arm:#?}");
     text
 }
 

@@ -69,6 +69,9 @@ pub struct CameraParts<'a> {
     pub period_ns: u64,
     /// Rendered and detected, or the truth.
     pub source: DetectionSource,
+    /// The arm the detector masks out of the picture (FK of the joints it is sent): the
+    /// planner's, calibrated or nominal, as `block_detector --arm-calib` takes it.
+    pub arm: kinematics::Arm,
 }
 
 /// The camera, the ingest and the detector.
@@ -124,7 +127,7 @@ impl<'a> CameraPath<'a> {
             renderer: parts.renderer,
             core: CameraCore::new(Box::new(source), parts.lighting, None),
             view,
-            finder: BlockFinder::new(parts.colors.clone(), params, cell.arm().clone()),
+            finder: BlockFinder::new(parts.colors.clone(), params, parts.arm),
             calibration: parts.calibration,
             noise_seed: parts.noise_seed,
             period_ns: parts.period_ns,

@@ -81,12 +81,13 @@ impl LockstepCell {
     /// The cell of `cell` with `scene` settled on the board and every part started at `t0_ns`:
     /// the arm at the virtual cell's default start (every joint at 0, servos at power-on with
     /// the factory return delay), the gripper port opened (the board boots).
-    /// `true_arm` is the arm as it is (the hidden one): the world's and the servos' load.
+    /// `true_arm` is the arm as it is (the hidden one): the world's and the servos' load;
+    /// `model_arm` the one the servo loop checks plans on (the planner's, `--arm-calib`).
     pub fn new(
         cell: &CellConfig,
         scene: &Scene,
         t0_ns: u64,
-        true_arm: &kinematics::Arm,
+        (true_arm, model_arm): (&kinematics::Arm, &kinematics::Arm),
     ) -> Result<Self, EvalError> {
         let options = SimOptions {
             start_joint_deg: [0.0; JOINTS],
@@ -97,8 +98,9 @@ impl LockstepCell {
         let mut setup = bus_setup(cell, &options).map_err(|e| EvalError::Cell(e.to_string()))?;
         setup.arm = Some(kinematics::dynamics::ArmInertia::rexarm(true_arm.clone()));
         let bus = VirtualBus::new(setup, t0_ns);
-        let core_cfg = CoreConfig::from_cell(cell, &CoreOptions::default())
+        let mut core_cfg = CoreConfig::from_cell(cell, &CoreOptions::default())
             .map_err(|e| EvalError::Cell(e.to_string()))?;
+        core_cfg.limits.arm = model_arm.clone();
         let servo_ids = core_cfg.servo_ids;
         let core = Core::new(core_cfg).map_err(|e| EvalError::Cell(e.to_string()))?;
         let mut wcfg = WorldConfig::from_cell(cell)?;
@@ -300,7 +302,7 @@ mod tests {
         let wcfg = WorldConfig::from_cell(&cell).unwrap();
         let scene = Scene::random(5, &SceneOptions::default(), &wcfg).unwrap();
         let t0 = 1_000_000_000;
-        let mut c = LockstepCell::new(&cell, &scene, t0, cell.arm()).unwrap();
+        let mut c = LockstepCell::new(&cell, &scene, t0, (cell.arm(), cell.arm())).unwrap();
         let mut t = t0;
         let run = |c: &mut LockstepCell, t: &mut u64, ms: u64| {
             for _ in 0..ms {

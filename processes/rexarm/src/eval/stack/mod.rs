@@ -101,7 +101,7 @@ impl StackEvalOptions {
             trace: false,
             planner_start_ms: 2_000,
             detections: DetectionSource::Camera,
-            exact_arm: false,
+            exact_arm: true,
             calibrate_arm: true,
         }
     }
@@ -365,7 +365,7 @@ pub fn evaluate_stack(
         hidden_link_mm: hidden.link_mm,
         fitted_link_mm: None,
     };
-    if options.calibrate_arm {
+    if options.calibrate_arm && !options.exact_arm {
         let (fit, transfers, routine_s) = calibrate_arm(&ctx, rig_seed)?;
         calibrated_planner = planner
             .clone()

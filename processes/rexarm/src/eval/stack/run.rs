@@ -166,7 +166,7 @@ pub fn run_job(
     mut planner: Job,
 ) -> Result<(SceneOutcome, Job), EvalError> {
     let scene = world_scene(ctx.cell, spec)?;
-    let mut cell = LockstepCell::new(ctx.cell, &scene, T0_NS, ctx.true_arm)?;
+    let mut cell = LockstepCell::new(ctx.cell, &scene, T0_NS, (ctx.true_arm, &ctx.planner.arm))?;
     let start: Vec<[f64; 3]> = cell.world().world().blocks().map(|b| b.centre_mm).collect();
     let rate_hz = u64::from(ctx.cell.camera().rate_hz.max(1));
     let frame_ns = 1_000_000_000 / rate_hz;
@@ -182,6 +182,7 @@ pub fn run_job(
             paint_seed: spec.seed,
             period_ns: frame_ns,
             source: ctx.detections,
+            arm: ctx.planner.arm.clone(),
         },
     );
     if ctx.trace {

@@ -79,10 +79,8 @@ pub fn arm(config: &Path, a: &ArmArgs) -> Result<String, CliError> {
         )
     })?;
     let file = ArmCalibrationFile::from_fit(&fit, transfers);
-    let tmp = a.out.with_extension("toml.tmp");
-    std::fs::write(&tmp, file.to_toml())
-        .and_then(|()| std::fs::rename(&tmp, &a.out))
-        .with_context(|| format!("writing {}", a.out.display()))?;
+    file.store(&a.out)
+        .map_err(|e| anyhow::anyhow!("writing {e}"))?;
     if a.json {
         return Ok(json!({
             "written": a.out.display().to_string(),

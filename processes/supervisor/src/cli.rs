@@ -186,14 +186,14 @@ impl Args {
     /// of its camera (`rexarm calibrate lab`, a second or so), and without `--arm-calib` the
     /// lab's calibration of its arm (`rexarm calibrate arm`, some seconds).
     pub fn preludes(&self, bin_dir: &Path) -> Vec<Prelude> {
-        let arm = self.lab_arm_file().map(|out| Prelude {
-            what: "the lab's calibration of the virtual arm",
+        let lab = |what: &'static str, step: &str, out: PathBuf| Prelude {
+            what,
             program: bin_dir.join(LAB),
             args: [
                 "--config",
                 &path_arg(&self.config),
                 "calibrate",
-                "arm",
+                step,
                 "--seed",
                 &self.cell_seed.to_string(),
                 "--out",
@@ -201,27 +201,14 @@ impl Args {
             ]
             .map(str::to_owned)
             .to_vec(),
-        });
-        self.lab_calibration_file()
-            .map(|out| Prelude {
-                what: "the lab's calibration of the virtual camera",
-                program: bin_dir.join(LAB),
-                args: [
-                    "--config",
-                    &path_arg(&self.config),
-                    "calibrate",
-                    "lab",
-                    "--seed",
-                    &self.cell_seed.to_string(),
-                    "--out",
-                    &path_arg(&out),
-                ]
-                .map(str::to_owned)
-                .to_vec(),
-            })
-            .into_iter()
-            .chain(arm)
-            .collect()
+        };
+        let camera = self
+            .lab_calibration_file()
+            .map(|out| lab("the lab's calibration of the virtual camera", "lab", out));
+        let arm = self
+            .lab_arm_file()
+            .map(|out| lab("the lab's calibration of the virtual arm", "arm", out));
+        camera.into_iter().chain(arm).collect()
     }
 
     /// The processes to start, in launch order, with their arguments.

@@ -250,10 +250,7 @@ fn write_arm_calibration(args: &Args, c: &ArmCalibrator) -> Result<(), RunError>
         return Err(RunError::TaskFailed("no --write-arm-calib".to_owned()));
     };
     let file = ArmCalibrationFile::from_fit(fit, c.transfers().len());
-    let tmp = path.with_extension("toml.tmp");
-    std::fs::write(&tmp, file.to_toml())
-        .and_then(|()| std::fs::rename(&tmp, path))
-        .map_err(|e| RunError::TaskFailed(format!("{}: {e}", path.display())))?;
+    file.store(path).map_err(RunError::TaskFailed)?;
     tracing::info!(
         "arm calibration written to {}: zero offsets {:?} deg, links {:?} mm",
         path.display(),

@@ -84,6 +84,19 @@ impl ArmCalibrationFile {
         Ok(file)
     }
 
+    /// Writes the file to `path` through a temporary file beside it, so a reader never sees
+    /// half of it.
+    ///
+    /// # Errors
+    ///
+    /// A message naming the file when it cannot be written.
+    pub fn store(&self, path: &Path) -> Result<(), String> {
+        let tmp = path.with_extension("toml.tmp");
+        std::fs::write(&tmp, self.to_toml())
+            .and_then(|()| std::fs::rename(&tmp, path))
+            .map_err(|e| format!("{}: {e}", path.display()))
+    }
+
     /// Reads and checks `path`.
     ///
     /// # Errors

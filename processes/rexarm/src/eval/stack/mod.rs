@@ -317,7 +317,13 @@ pub fn evaluate_stack(
     progress(Progress::Calibrating);
     let rig_seed = options.seed ^ RIG_SEED;
     // The cell's hidden arm comes from the same seed as its camera.
-    let true_arm = world::true_arm(cell.arm(), (!options.exact_arm).then_some(rig_seed))
+    let hidden = if options.exact_arm {
+        kinematics::calibration::ArmErrors::NONE
+    } else {
+        world::hidden_arm_errors(rig_seed)
+    };
+    let true_arm = hidden
+        .apply(cell.arm())
         .map_err(|e| EvalError::Cell(format!("the hidden arm: {e}")))?;
     geometry.arm = true_arm.clone();
     let rig = Rig::sampled(cell.camera(), rig_seed)?;
@@ -344,11 +350,6 @@ pub fn evaluate_stack(
         trace: options.trace,
         planner_start_ns: options.planner_start_ms * 1_000_000,
         detections: options.detections,
-    };
-    let hidden = if options.exact_arm {
-        kinematics::calibration::ArmErrors::NONE
-    } else {
-        world::hidden_arm_errors(rig_seed)
     };
     let calibrated_planner;
     let mut arm = ArmReport {

@@ -139,14 +139,42 @@ fn killed_detector_and_planner_are_restarted_and_the_tower_is_finished() {
     eprintln!("after two SIGKILLs: {counts}");
 }
 
-/// Killed mid-carry, the servo loop leaves the virtual servos to their last goal; with the
-/// servos' inertia (issue 14) the block stays on the cup, the Arduino keeps its pump on, and the
-/// lease passes back to the planner once the supervisor has restarted the loop. The restarted loop
-/// does not know the pump until the gripper driver has asked the board (after its READY timeout),
-/// so the planner waits for the board's answer at the end of the cut-short place and, the block
-/// being still on the cup, sets it down where the arm is and goes on. The tower is finished.
+/// Waits until the cup has sealed on one more block (the world's `grasped` event), then until
+/// the block is lifted and carried: the pick plan carries it on to above its place (the place
+/// plan only lowers and releases it).
+fn wait_mid_carry(set: &mut SupervisedSet) {
+    const GRASPED: &str = r#""event":"grasped""#;
+    let grasped = set.count_child_lines("virtual_cell", GRASPED);
+    set.wait_for_child_lines("virtual_cell", GRASPED, grasped + 1, RUN_TIMEOUT);
+    // The seal's dwell (motion.pump_dwell_ms, 300 ms), then the lift under way.
+    std::thread::sleep(Duration::from_millis(600));
+}
+
+/// Waits for one more verified place.
+fn wait_next_place(set: &mut SupervisedSet) {
+    let placed = set.count_child_lines("task_planner", " placed: layer");
+    set.wait_for_child_lines("task_planner", " placed: layer", placed + 1, RUN_TIMEOUT);
+}
+
+/// Four faults at their worst moments, one carry each, and the tower finished with nothing dropped:
+///
+/// 1. The Arduino's sketch stalls mid-carry (SIGUSR2 to the virtual cell: silent for 2 s, the
+///    pump's pin as it was). The servo loop stops the arm along its path and holds it, the block
+///    on the cup; the board answers again, the planner resumes the arm and finds what the cup
+///    holds with the camera.
+/// 2. SIGTERM to the servo loop mid-carry: it brings the plan to a smooth stop, holds, torque on
+///    and the pump as it is, and exits; the supervisor restarts it.
+/// 3. SIGKILL to the servo loop mid-carry: it leaves the virtual servos to their last goal; with
+///    their inertia the block stays on the cup, and the Arduino keeps its pump on (the loop
+///    clears HUPCL).
+/// 4. SIGKILL to camera_ingest.
+///
+/// After 2 and 3 the restarted loop does not know the pump until the gripper driver has asked
+/// the board (after its READY timeout), so the planner waits for the board's answer at the end
+/// of the cut-short place and, the block being still on the cup, sets it down where the arm is
+/// and goes on.
 #[test]
-fn killed_servo_loop_mid_carry_and_camera_are_restarted_and_the_tower_is_finished() {
+fn gripper_stall_sigterm_and_sigkill_mid_carry_and_a_killed_camera_finish_the_tower() {
     let names = ServiceNames::isolated("stack-kill-loop").unwrap();
     let dir = tempfile::tempdir().unwrap();
     let seed = seed();
@@ -156,22 +184,34 @@ fn killed_servo_loop_mid_carry_and_camera_are_restarted_and_the_tower_is_finishe
         &["--task", "stack", "--scene-seed", &seed],
     );
     set.wait_for_child_lines("task_planner", " placed: layer", 2, RUN_TIMEOUT);
-    // Mid-carry: the pick was verified and the carry sent.
-    let picked = set.count_child_lines("task_planner", " picked: gone from its place");
+
+    wait_mid_carry(&mut set);
+    let cell = set.pid_of("virtual_cell").unwrap();
+    // SAFETY: SIGUSR2 to a pid the supervisor started for this test's set.
+    unsafe { libc::kill(cell, libc::SIGUSR2) };
+    set.wait_for_child_lines("servo_loop", "gripper-hold", 1, Duration::from_secs(10));
     set.wait_for_child_lines(
         "task_planner",
-        " picked: gone from its place",
-        picked + 1,
-        RUN_TIMEOUT,
+        "the gripper answers again: resuming the arm",
+        1,
+        Duration::from_secs(30),
     );
-    std::thread::sleep(Duration::from_millis(300));
+    wait_next_place(&mut set);
+
+    wait_mid_carry(&mut set);
+    let servo_loop = set.pid_of("servo_loop").unwrap();
+    // SAFETY: SIGTERM to a pid the supervisor started for this test's set.
+    unsafe { libc::kill(servo_loop, libc::SIGTERM) };
+    set.wait_for_lines("restarting servo_loop (pid", 1, Duration::from_secs(30));
+    wait_next_place(&mut set);
+
+    wait_mid_carry(&mut set);
     let servo_loop = set.pid_of("servo_loop").unwrap();
     // SAFETY: SIGKILL to a pid the supervisor started for this test's set.
     unsafe { libc::kill(servo_loop, libc::SIGKILL) };
-    set.wait_for_lines("restarting servo_loop (pid", 1, Duration::from_secs(30));
+    set.wait_for_lines("restarting servo_loop (pid", 2, Duration::from_secs(30));
+    wait_next_place(&mut set);
 
-    let placed = set.count_child_lines("task_planner", " placed: layer");
-    set.wait_for_child_lines("task_planner", " placed: layer", placed + 1, RUN_TIMEOUT);
     let camera = set.pid_of("camera_ingest").unwrap();
     // SAFETY: as above.
     unsafe { libc::kill(camera, libc::SIGKILL) };
@@ -179,10 +219,15 @@ fn killed_servo_loop_mid_carry_and_camera_are_restarted_and_the_tower_is_finishe
 
     let code = set.wait_exit(RUN_TIMEOUT);
     assert_eq!(code, Some(0), "the run did not end with the task done");
+    let loop_log = set.child_log("servo_loop");
+    assert!(
+        loop_log.contains("stop requested: holding the arm where it comes to rest"),
+        "the SIGTERM'd servo loop did not hold the arm"
+    );
     assert_summary_done(&set);
     let counts = assert_truth_tower(&set);
     assert_eq!(counts["dropped"].as_u64(), Some(0), "truth: {counts}");
-    eprintln!("after SIGKILL of the servo loop mid-carry and of the camera: {counts}");
+    eprintln!("after a gripper stall, SIGTERM and SIGKILL mid-carry and a killed camera: {counts}");
 }
 
 /// The iceoryx2 services of `namespace` and the tokens their files are named by.

@@ -8,13 +8,20 @@
 //! An Uno resets when DTR rises: on the first open after power-up, and on every open after a
 //! close that dropped DTR, which Linux does when the port's termios has HUPCL set (the default
 //! of a USB serial port). The driver clears HUPCL on the port it opens, so closing it, or the
-//! servo loop dying, leaves DTR up and a restarted servo loop finds the pump as it was (it waits
-//! out `ready_timeout_ms` for a `READY` that does not come, then asks with `'?'`).
+//! servo loop dying, leaves DTR up and a restarted servo loop finds the pump as it was.
+//!
+//! So on opening the port the driver does not wait for a `READY` that may never come: it asks
+//! with `'?'` every `answer_timeout_ms` until the board either answers (it was running: the pump
+//! is known at once, within one answer) or prints `READY` (it reset and booted), up to
+//! `ready_timeout_ms`. A board that is booting drops the queries; an Uno's bootloader (optiboot)
+//! takes a `'?'`, which is no STK500 command, as the signal to start the sketch.
+//! That the pump is known at once matters: a restarted loop that waited out the READY timeout
+//! held back the next switch of the pump as long, and a block meant to be released above the
+//! tower was carried off on the cup (found by the mid-carry restart system test).
 //!
 //! The loop hands pump requests to [`Gripper::request`] (a bounded crossbeam channel,
 //! `try_send`: it never blocks) and collects [`GripperEvent`]s with [`Gripper::try_event`]. The
-//! driver thread opens the port, waits for `READY` up to `[gripper] ready_timeout_ms`, then
-//! writes the wanted state and confirms it with `'?'` after every request and every
+//! driver thread opens the port, probes it as above, then writes the wanted state and confirms it with `'?'` after every request and every
 //! [`GripperSettings::poll_interval`]. An answer that does not come within
 //! `[gripper] answer_timeout_ms` is reported as [`GripperEvent::Silent`], never waited on; a
 //! port that fails is reopened every [`GripperSettings::reopen_interval`].
@@ -183,10 +190,20 @@ impl Driver {
     fn serve(&mut self, port: TTYPort) -> Result<(), Trouble> {
         let mut link = Link::new(port);
         let deadline = Instant::now() + self.settings.ready_timeout;
-        match link.wait_for(deadline, &self.stop, |line| line == b"READY") {
-            Ok(true) => self.report(GripperEvent::Ready),
-            Ok(false) => {}
-            Err(_) => return Err(Trouble::Port),
+        // Running (an answer) or reset (READY), whichever it says first.
+        while Instant::now() < deadline && !self.stopping() {
+            match link.query(self.settings.answer_timeout, &self.stop) {
+                Ok(Answer::State(on)) => {
+                    self.report(GripperEvent::Confirmed(on));
+                    break;
+                }
+                Ok(Answer::Reset) => {
+                    self.report(GripperEvent::Ready);
+                    break;
+                }
+                Ok(Answer::Nothing) => {}
+                Err(_) => return Err(Trouble::Port),
+            }
         }
         loop {
             if self.stopping() {

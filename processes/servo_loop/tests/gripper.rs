@@ -27,6 +27,16 @@ struct Board {
 
 impl Board {
     fn start(answers: bool, boot: Duration) -> Self {
+        Self::spawn(answers, boot, true)
+    }
+
+    /// A board that was running before the port was opened (DTR stayed up): no reset, no
+    /// READY, answers at once, pump on.
+    fn already_running() -> Self {
+        Self::spawn(true, Duration::ZERO, false)
+    }
+
+    fn spawn(answers: bool, boot: Duration, resets_on_open: bool) -> Self {
         let (mut master, slave) = TTYPort::pair().unwrap();
         let path = slave.name().unwrap();
         let stop = Arc::new(AtomicBool::new(false));
@@ -37,12 +47,12 @@ impl Board {
         let thread = std::thread::spawn(move || {
             let started = Instant::now();
             let mut booted = false;
-            let mut pump = false;
+            let mut pump = !resets_on_open;
             let mut buf = [0u8; 16];
             while !s.load(Ordering::Relaxed) {
                 if !booted && started.elapsed() >= boot {
                     booted = true;
-                    if answers {
+                    if answers && resets_on_open {
                         master.write_all(b"READY\n").unwrap();
                     }
                 }
@@ -138,6 +148,24 @@ fn ready_then_each_request_is_confirmed_with_a_query() {
         e == GripperEvent::Confirmed(false)
     });
     assert!(got.is_some(), "pump off not confirmed");
+}
+
+/// A restarted servo loop (the board ran on, DTR up): the pump's state is known within an
+/// answer or two, not after the READY timeout.
+#[test]
+fn a_board_that_ran_on_is_known_at_once_without_a_ready() {
+    let board = Board::already_running();
+    let s = settings(&board.path);
+    let ready_timeout = s.ready_timeout;
+    let gripper = Gripper::spawn(s).unwrap();
+    let got = wait_for(&gripper, Duration::from_secs(2), |e| {
+        e == GripperEvent::Confirmed(true)
+    });
+    let (_, after) = got.expect("the running board's pump was never confirmed");
+    assert!(
+        after < ready_timeout / 2,
+        "known after {after:?}, the READY timeout is {ready_timeout:?}"
+    );
 }
 
 #[test]

@@ -9,6 +9,10 @@
 //! - `'1'` turns the pump on, `'0'` off (the state changes only when the command differs from it);
 //!   `'?'` answers `'1'` or `'0'` and `'\n'`; any other byte is ignored.
 //! - Releasing is slow: the cup holds a block for the release delay after the pump stops.
+//! - The sketch can stall (a fault injected for tests: a blocking call, a wedged USB-serial
+//!   chip): for a while the board answers nothing and drops what it is sent, and the pump's pin
+//!   keeps its level, so a block on the cup stays there. It then runs on, with no reset and no
+//!   `READY`.
 
 /// Where the board is in its life.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -20,6 +24,11 @@ pub enum Phase {
     },
     /// Running the sketch.
     Running,
+    /// The sketch stalls until the given time, ns: silent, input lost, the pump as it was.
+    Hung {
+        /// When it runs again.
+        until_ns: u64,
+    },
 }
 
 /// The virtual Arduino.
@@ -32,6 +41,8 @@ pub struct VirtualArduino {
     /// When the pump last stopped, ns.
     pump_off_since_ns: Option<u64>,
     lost_bytes: u64,
+    /// A stall asked for while booting, ns: it starts when the boot ends.
+    hang_after_boot_ns: Option<u64>,
     /// DTR is down, so the next open raises it and resets the board: never opened since
     /// power-up, or the last close had HUPCL set.
     reset_on_open: bool,
@@ -50,6 +61,7 @@ impl VirtualArduino {
             pump_on: false,
             pump_off_since_ns: None,
             lost_bytes: 0,
+            hang_after_boot_ns: None,
             reset_on_open: true,
         }
     }
@@ -66,6 +78,7 @@ impl VirtualArduino {
             self.pump_off_since_ns = Some(now_ns);
         }
         self.pump_on = false;
+        self.hang_after_boot_ns = None;
         self.phase = Phase::Booting {
             ready_at_ns: now_ns.saturating_add(self.boot_ns),
         };
@@ -79,11 +92,31 @@ impl VirtualArduino {
         self.reset_on_open = hupcl;
     }
 
+    /// The sketch stalls from `now_ns` for `for_ns` (a board booting finishes its boot first:
+    /// the stall starts then). A stall while stalled extends it.
+    pub fn hang(&mut self, now_ns: u64, for_ns: u64) {
+        match self.phase {
+            Phase::Booting { .. } => {
+                self.hang_after_boot_ns = Some(self.hang_after_boot_ns.unwrap_or(0).max(for_ns));
+            }
+            Phase::Running => {
+                self.phase = Phase::Hung {
+                    until_ns: now_ns.saturating_add(for_ns),
+                };
+            }
+            Phase::Hung { until_ns } => {
+                self.phase = Phase::Hung {
+                    until_ns: until_ns.max(now_ns.saturating_add(for_ns)),
+                };
+            }
+        }
+    }
+
     /// Bytes from the host at `now_ns`; the board's answers are appended to `out`. Bytes that
-    /// arrive while it boots are lost.
+    /// arrive while it boots or stalls are lost.
     pub fn receive(&mut self, now_ns: u64, bytes: &[u8], out: &mut Vec<u8>) {
         self.poll(now_ns, out);
-        if let Phase::Booting { .. } = self.phase {
+        if let Phase::Booting { .. } | Phase::Hung { .. } = self.phase {
             self.lost_bytes += bytes.len() as u64;
             return;
         }
@@ -103,20 +136,32 @@ impl VirtualArduino {
         }
     }
 
-    /// Lets time pass: prints `READY\n` into `out` when the boot ends by `now_ns`.
+    /// Lets time pass: prints `READY\n` into `out` when the boot ends by `now_ns`, and ends a
+    /// stall that is over (silently).
     pub fn poll(&mut self, now_ns: u64, out: &mut Vec<u8>) {
         if let Phase::Booting { ready_at_ns } = self.phase
             && now_ns >= ready_at_ns
         {
             self.phase = Phase::Running;
             out.extend_from_slice(READY);
+            if let Some(for_ns) = self.hang_after_boot_ns.take() {
+                self.phase = Phase::Hung {
+                    until_ns: ready_at_ns.saturating_add(for_ns),
+                };
+            }
+        }
+        if let Phase::Hung { until_ns } = self.phase
+            && now_ns >= until_ns
+        {
+            self.phase = Phase::Running;
         }
     }
 
-    /// When [`poll`](Self::poll) next has something to say, ns.
+    /// When [`poll`](Self::poll) next has something to do, ns.
     pub fn next_event_ns(&self) -> Option<u64> {
         match self.phase {
             Phase::Booting { ready_at_ns } => Some(ready_at_ns),
+            Phase::Hung { until_ns } => Some(until_ns),
             Phase::Running => None,
         }
     }
@@ -161,7 +206,7 @@ impl VirtualArduino {
         }
     }
 
-    /// Bytes lost while booting.
+    /// Bytes lost while booting or stalled.
     pub fn lost_bytes(&self) -> u64 {
         self.lost_bytes
     }
@@ -263,6 +308,51 @@ mod tests {
         assert!(a.port_opened(4000 * MS) && !a.pump_on());
     }
 
+    #[test]
+    fn a_stalled_sketch_is_silent_keeps_its_pump_and_runs_on_without_a_reset() {
+        let mut a = running_with_the_pump_on();
+        let mut out = Vec::new();
+        a.hang(2000 * MS, 3000 * MS);
+        assert_eq!(a.next_event_ns(), Some(5000 * MS));
+        a.receive(2500 * MS, b"?0?", &mut out);
+        assert!(out.is_empty(), "stalled, it said {out:?}");
+        assert!(
+            a.pump_on() && a.cup_holds(4999 * MS),
+            "the pin keeps its level"
+        );
+        assert_eq!(a.lost_bytes(), 3);
+        // A second stall while stalled extends it.
+        a.hang(3000 * MS, 2500 * MS);
+        a.poll(5000 * MS, &mut out);
+        assert!(matches!(a.phase(), Phase::Hung { .. }));
+        a.poll(5500 * MS, &mut out);
+        assert_eq!(a.phase(), Phase::Running);
+        assert!(out.is_empty(), "no READY: the board did not reset");
+        a.receive(5501 * MS, b"?", &mut out);
+        assert_eq!(out, b"1\n");
+    }
+
+    #[test]
+    fn a_stall_asked_for_while_booting_starts_after_the_boot() {
+        let mut a = VirtualArduino::new(1500, 350);
+        let mut out = Vec::new();
+        assert!(a.port_opened(0));
+        a.hang(100 * MS, 1000 * MS);
+        a.poll(1500 * MS, &mut out);
+        assert_eq!(out, READY);
+        assert_eq!(
+            a.phase(),
+            Phase::Hung {
+                until_ns: 2500 * MS
+            }
+        );
+        out.clear();
+        a.receive(2000 * MS, b"?", &mut out);
+        assert!(out.is_empty());
+        a.receive(2500 * MS, b"?", &mut out);
+        assert_eq!(out, b"0\n");
+    }
+
     /// One thing that can happen to the board.
     #[derive(Debug, Clone)]
     enum Event {
@@ -270,6 +360,7 @@ mod tests {
         Poll(u64),
         Open(u64),
         Close(bool),
+        Hang(u64, u64),
     }
 
     fn time() -> impl proptest::strategy::Strategy<Value = u64> {
@@ -289,6 +380,7 @@ mod tests {
             1 => time().prop_map(Event::Poll),
             1 => time().prop_map(Event::Open),
             1 => proptest::bool::ANY.prop_map(Event::Close),
+            1 => (time(), time()).prop_map(|(t, d)| Event::Hang(t, d)),
         ]
     }
 
@@ -329,7 +421,7 @@ mod tests {
                             }
                             proptest::prop_assert_eq!(said, &want[..]);
                         } else {
-                            proptest::prop_assert!(out.is_empty(), "booting, said {out:?}");
+                            proptest::prop_assert!(said.is_empty(), "not running, said {out:?}");
                         }
                         proptest::prop_assert_eq!(a.pump_on(), pump);
                     }
@@ -341,6 +433,11 @@ mod tests {
                         let _ = a.port_opened(t);
                     }
                     Event::Close(hupcl) => a.port_closed(hupcl),
+                    Event::Hang(t, d) => {
+                        let pump = a.pump_on();
+                        a.hang(t, d);
+                        proptest::prop_assert_eq!(a.pump_on(), pump);
+                    }
                 }
                 if a.pump_on() {
                     proptest::prop_assert_eq!(a.cup_release_ns(), None);

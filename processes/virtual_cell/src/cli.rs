@@ -12,7 +12,8 @@ use kinematics::{JOINTS, Joints};
 /// DIR/gripper.tty, steps the rigid-body world at 1 kHz (events in DIR/world_events.jsonl, the
 /// summary in DIR/world_summary.json at exit), publishes rendered frames on sim/kinect and the
 /// true blocks on sim/truth at [camera] rate_hz, logs `ready:` and runs until SIGINT or SIGTERM.
-/// SIGUSR1 cuts the bus for --outage-ms.
+/// SIGUSR1 cuts the bus for --outage-ms; SIGUSR2 stalls the Arduino's sketch for
+/// --gripper-hang-ms (silent, the pump as it was).
 #[derive(Debug, Clone, Parser)]
 #[command(name = "virtual_cell", version)]
 pub struct Args {
@@ -53,6 +54,10 @@ pub struct Args {
     /// The Arduino's boot time after the gripper port is opened (input is lost meanwhile), ms.
     #[arg(long, default_value_t = 1500, value_name = "MS")]
     pub arduino_boot_ms: u32,
+    /// How long the Arduino's sketch stalls on SIGUSR2 (no answers, input lost, the pump's pin
+    /// as it was), ms.
+    #[arg(long, default_value_t = 2000, value_name = "MS")]
+    pub gripper_hang_ms: u64,
     /// Power-on joint angles, motor frame, degrees: Q1,..,Q6.
     #[arg(long, value_name = "Q1,..,Q6", allow_hyphen_values = true, value_parser = parse_joints_deg)]
     pub start_deg: Option<Joints>,

@@ -33,6 +33,10 @@ pub struct ArduinoThread {
     /// Opens of the pty's slave, watched from before `ports.toml` names it, so a driver that
     /// opens the port the moment the file appears still resets the board.
     pub watch: OpenWatch,
+    /// Set by SIGUSR2: stall the sketch for `hang_ns`.
+    pub hang_request: Arc<AtomicBool>,
+    /// How long a stall lasts, ns.
+    pub hang_ns: u64,
     /// Set by SIGINT / SIGTERM.
     pub shutdown: Arc<AtomicBool>,
     /// Where the pump state is published.
@@ -101,6 +105,14 @@ impl ArduinoThread {
                 false
             };
             let now = monotonic_ns();
+            if self.hang_request.swap(false, Ordering::Relaxed) {
+                tracing::warn!(
+                    hang_ms = self.hang_ns / 1_000_000,
+                    pump_on = self.arduino.pump_on(),
+                    "SIGUSR2: the Arduino's sketch stalls"
+                );
+                self.arduino.hang(now, self.hang_ns);
+            }
             let events = self
                 .watch
                 .drain()

@@ -1,8 +1,8 @@
 //! The process shell around the cores: pseudo-terminals, the run directory's files, signals, the
 //! bus, Arduino, world and camera threads.
 //!
-//! Signals: signal-hook owns SIGINT, SIGTERM (a shutdown flag every thread polls) and SIGUSR1
-//! (the outage flag) from the first line of [`run`]. The camera's iceoryx2 node is created with
+//! Signals: signal-hook owns SIGINT, SIGTERM (a shutdown flag every thread polls), SIGUSR1
+//! (the bus outage flag) and SIGUSR2 (the Arduino stall flag) from the first line of [`run`]. The camera's iceoryx2 node is created with
 //! `SignalHandlingMode::Disabled`, so iceoryx2 never installs its own handler over them; every
 //! port and the node are dropped on the way out, which removes the services' shared memory.
 
@@ -167,6 +167,8 @@ struct Signals {
     shutdown: Arc<AtomicBool>,
     /// SIGUSR1: cut the bus.
     outage: Arc<AtomicBool>,
+    /// SIGUSR2: stall the Arduino's sketch.
+    hang: Arc<AtomicBool>,
 }
 
 /// Installs the handlers (signal-hook flags; iceoryx2's own handler is never installed).
@@ -174,6 +176,7 @@ fn install_signals() -> anyhow::Result<Signals> {
     let signals = Signals {
         shutdown: Arc::new(AtomicBool::new(false)),
         outage: Arc::new(AtomicBool::new(false)),
+        hang: Arc::new(AtomicBool::new(false)),
     };
     for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
         signal_hook::flag::register(sig, Arc::clone(&signals.shutdown))
@@ -181,6 +184,8 @@ fn install_signals() -> anyhow::Result<Signals> {
     }
     signal_hook::flag::register(signal_hook::consts::SIGUSR1, Arc::clone(&signals.outage))
         .context("installing the SIGUSR1 handler")?;
+    signal_hook::flag::register(signal_hook::consts::SIGUSR2, Arc::clone(&signals.hang))
+        .context("installing the SIGUSR2 handler")?;
     Ok(signals)
 }
 
@@ -275,7 +280,11 @@ pub fn run(args: &Args) -> Result<(), RunError> {
     let runtime = |e: anyhow::Error| RunError::Runtime(e);
     // First, so that a signal during the start-up (building the renderer takes a while) stops
     // the process cleanly rather than killing it.
-    let Signals { shutdown, outage } = install_signals().map_err(runtime)?;
+    let Signals {
+        shutdown,
+        outage,
+        hang,
+    } = install_signals().map_err(runtime)?;
     let Inputs {
         cell,
         setup,
@@ -353,6 +362,8 @@ pub fn run(args: &Args) -> Result<(), RunError> {
         arduino: VirtualArduino::new(args.arduino_boot_ms, cell.gripper().release_delay_ms),
         pty: dir.gripper_pty,
         watch: dir.gripper_watch,
+        hang_request: hang,
+        hang_ns: args.gripper_hang_ms.saturating_mul(1_000_000),
         shutdown: Arc::clone(&shutdown),
         shared: Arc::clone(&shared),
     };

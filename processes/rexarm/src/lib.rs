@@ -11,6 +11,7 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand};
 
 mod arm_link;
+mod bound_cmd;
 mod calibrate_arm;
 mod calibrate_cmd;
 mod calibrate_lab;
@@ -74,6 +75,9 @@ pub enum Command {
     /// Evaluate on the virtual cell: `detect` (the vision path on rendered scenes), `stack` (the
     /// whole stack in lockstep on a virtual clock: success rate, task times).
     Eval(eval::EvalArgs),
+    /// A lower bound on a task's time for one scene under the cell's motor model (each transfer
+    /// time-optimal, the pump's dwells kept, vision and collisions left out).
+    Bound(bound_cmd::BoundArgs),
 }
 
 /// How a command failed, and so which exit status it gets.
@@ -119,6 +123,7 @@ pub fn run(cli: Cli) -> ExitCode {
         Command::Arm(args) => (repeat_cmd::arm(args), args.json),
         Command::Record(args) => (record::record(&cli.config, args), false),
         Command::Eval(args) => (eval::eval(&cli.config, args), args.what.json()),
+        Command::Bound(args) => (bound_cmd::bound(&cli.config, args), args.what.json()),
     };
     let mut stdout = std::io::stdout().lock();
     match result {

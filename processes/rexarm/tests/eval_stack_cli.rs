@@ -77,6 +77,7 @@ fn lockstep_scenes_run_end_to_end_deterministically_on_any_thread_count() {
         "max_misalignment_mm",
         "max_tilt_deg",
         "tracking_error_rad",
+        "bound_ratio",
         "realtime_factor",
         "task",
         "seed",
@@ -128,6 +129,26 @@ fn lockstep_scenes_run_end_to_end_deterministically_on_any_thread_count() {
         );
         let sim = s["simulated_s"].as_f64().unwrap();
         assert!((10.0..=12.0).contains(&sim), "timeout plus aftermath: {s}");
+        // The scene's lower bound: more than the eight transfers' dwells (0.8 s each), and the
+        // same as `rexarm bound stack` gives for that scene; no ratio for a scene that failed.
+        let bound_s = s["bound_s"]
+            .as_f64()
+            .unwrap_or_else(|| panic!("bound_s: {s}"));
+        assert!(bound_s > 6.4 && bound_s < 60.0, "{s}");
+        assert!(s["bound_ratio"].is_null(), "timed out: {s}");
+        let seed = s["seed"].as_u64().unwrap().to_string();
+        let mut args = vec!["bound", "stack", "--scene-seed", &seed, "--json"];
+        if s["pre_stacked"] == true {
+            args.push("--pre-stacked");
+        }
+        let o = rexarm(&args);
+        let (out, err) = text(&o);
+        assert!(o.status.success(), "{out}\n{err}");
+        let b: Value = serde_json::from_str(out.trim()).unwrap();
+        assert_eq!(b["bound_s"].as_f64(), Some(bound_s), "{b} vs {s}");
+        assert_eq!(b["transfers"], 8);
+        let parts = b["moving_s"].as_f64().unwrap() + b["dwell_s"].as_f64().unwrap();
+        assert!((parts - bound_s).abs() < 1e-9, "{b}");
     }
 }
 
@@ -229,4 +250,57 @@ fn calibrate_arm_finds_the_virtual_cells_hidden_arm_for_the_planner() {
         after < 0.7 * before,
         "cup miss {after:.1} mm, nominal {before:.1} mm"
     );
+}
+
+/// `rexarm bound stack`: the text names the bound and its parts, the line's bound is its own,
+/// and a bad option exits 1 naming it.
+#[test]
+fn bound_stack_prints_the_scenes_lower_bound() {
+    let o = rexarm(&["bound", "stack", "--scene-seed", "3000"]);
+    let (out, err) = text(&o);
+    assert!(o.status.success(), "{out}\n{err}");
+    assert!(
+        out.contains("scene 3000: no planner can stack the blocks in under")
+            && out.contains("8 transfers"),
+        "{out}"
+    );
+    let json = |args: &[&str]| -> Value {
+        let o = rexarm(args);
+        let (out, err) = text(&o);
+        assert!(o.status.success(), "{out}\n{err}");
+        serde_json::from_str(out.trim()).unwrap()
+    };
+    let stack = json(&["bound", "stack", "--scene-seed", "3000", "--json"]);
+    let line = json(&[
+        "bound",
+        "stack",
+        "--scene-seed",
+        "3000",
+        "--task",
+        "line",
+        "--json",
+    ]);
+    assert_eq!(line["task"], "line");
+    assert_ne!(stack["bound_s"], line["bound_s"], "{stack} {line}");
+    let three = json(&[
+        "bound",
+        "stack",
+        "--scene-seed",
+        "3000",
+        "--task",
+        "pick-stack",
+        "--json",
+    ]);
+    assert_eq!(three["transfers"], 3);
+    assert!(three["bound_s"].as_f64() < stack["bound_s"].as_f64());
+    let o = rexarm(&[
+        "bound",
+        "stack",
+        "--scene-seed",
+        "3000",
+        "--colors",
+        "red,red,blue",
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(text(&o).1.contains("--colors"), "{:?}", text(&o));
 }

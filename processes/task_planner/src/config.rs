@@ -143,8 +143,8 @@ pub struct PlannerConfig {
     /// The arm's dynamics and motors: every plan is slowed where the servos could not follow it.
     pub torque: TorqueModel,
     /// How long a place's end waits for the board's pump state after a servo loop restart, ns:
-    /// the gripper driver waits `[gripper] ready_timeout_ms` for a READY that a board which kept
-    /// running never sends, then asks it; one second more for the answer to reach the plan.
+    /// the gripper driver asks the board until it answers or says READY, for at most
+    /// `[gripper] ready_timeout_ms`; one second more for the answer to reach the plan.
     pub pump_wait_ns: u64,
 }
 

@@ -12,6 +12,7 @@
 //! - [`run`] is the process shell on iceoryx2 (see `README.md`).
 #![cfg_attr(test, allow(clippy::unwrap_used, clippy::expect_used))]
 
+pub mod bound;
 pub mod calibrate;
 pub mod config;
 mod core;

@@ -243,12 +243,13 @@ fn text_report(r: &StackEvalReport, clock: &WallClock, threads: usize, verbose: 
     if verbose {
         let _ = writeln!(
             s,
-            "{:>5} {:>8} {:>4} {:>7} {:>9} {:>6} {:>6} {:>6} {:>5} {:>5} {:>8} {:>6} {:>6}  reason",
+            "{:>5} {:>8} {:>4} {:>7} {:>9} {:>8} {:>6} {:>6} {:>6} {:>5} {:>5} {:>8} {:>6} {:>6}  reason",
             "scene",
             "seed",
             "pre",
             "success",
             "duration",
+            "bound",
             "frames",
             "plans",
             "moved",
@@ -261,12 +262,13 @@ fn text_report(r: &StackEvalReport, clock: &WallClock, threads: usize, verbose: 
         for o in &r.per_scene {
             let _ = writeln!(
                 s,
-                "{:>5} {:>8} {:>4} {:>7} {:>7.1} s {:>6} {:>6} {:>6} {:>2}/{:<2} {:>5} {:>8} {:>4.1} ° {:>6}  {}",
+                "{:>5} {:>8} {:>4} {:>7} {:>7.1} s {:>8} {:>6} {:>6} {:>6} {:>2}/{:<2} {:>5} {:>8} {:>4.1} ° {:>6}  {}",
                 o.index,
                 o.seed,
                 if o.pre_stacked { "yes" } else { "no" },
                 if o.success { "yes" } else { "no" },
                 o.duration_s,
+                secs(o.bound_s),
                 o.frames,
                 o.plans_sent,
                 o.blocks_moved,
@@ -288,23 +290,28 @@ fn text_report(r: &StackEvalReport, clock: &WallClock, threads: usize, verbose: 
     }
     let _ = writeln!(
         s,
-        "| scenes | successes | median | p90 | dropped | knocked | crashes | overloads | max offset \
-         | max tilt | tracking p50/p99/max, mrad | frames | simulated | realtime |"
+        "| scenes | successes | median | p90 | over the bound, median / p90 | dropped | knocked \
+         | crashes | overloads | max offset | max tilt | tracking p50/p99/max, mrad | frames \
+         | simulated | realtime |"
     );
     let _ = writeln!(
         s,
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
     );
     let t = r.tracking_error_rad;
     let _ = writeln!(
         s,
-        "| {} | {} ({:.0} %) | {} | {} | {} | {} | {} | {} | {} | {:.1} ° | {} / {} / {} | {} \
+        "| {} | {} ({:.0} %) | {} | {} | {} | {} | {} | {} | {} | {} | {:.1} ° | {} / {} / {} | {} \
          | {:.0} s | x{:.1} |",
         r.scenes,
         r.successes,
         100.0 * r.successes as f64 / r.scenes.max(1) as f64,
         secs(r.median_duration_s),
         secs(r.p90_duration_s),
+        r.bound_ratio.map_or("-".to_owned(), |b| format!(
+            "x{:.2} / x{:.2}",
+            b.median, b.p90
+        )),
         r.dropped_blocks,
         r.knocked_blocks,
         r.crashes,

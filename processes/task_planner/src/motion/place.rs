@@ -6,12 +6,42 @@ use trajectory::Waypoint;
 
 use super::{ARRIVED_S, MotionPlanner, Obstacle, PlacePoses, Planned, Slow, wp};
 use crate::error::MotionError;
+use crate::scene::Seen;
 use crate::task::Dest;
 
 /// Rises tried (each by the clearance) to lift a block found in the cup clear of what it hides.
 const SET_DOWN_RISES: u32 = 6;
 
 impl MotionPlanner<'_> {
+    /// Every pose in which the cup holds `block` on its top face (each quarter turn and IK
+    /// branch), and every pose in which it lets it go at `dest` (each placement the planner
+    /// knows, top or side), as joints: what the task's lower bound (`crate::bound`) chooses
+    /// among. `q0` only orders them.
+    ///
+    /// # Errors
+    ///
+    /// [`MotionError`] when the block or the destination is out of reach.
+    pub fn transfer_poses(
+        &self,
+        q0: &Joints,
+        block: &Seen,
+        dest: &Dest,
+    ) -> Result<(Vec<Joints>, Vec<Joints>), MotionError> {
+        // The grip alone (no approach from above: the bound leaves the lift out).
+        let top = block.top_mm;
+        let grips = self
+            .vertical_pairs(q0, top, top, block.yaw_rad, "the block")?
+            .into_iter()
+            .map(|(_, grip)| grip)
+            .collect();
+        let places = self
+            .place_options(q0, dest)?
+            .into_iter()
+            .map(|p| p.place)
+            .collect();
+        Ok((grips, places))
+    }
+
     /// Seed Eq. 14: from the pre-place pose `p_r` (or from anywhere, through it), set the held
     /// block down at `dest`, back off and go to the holding pose `p_h`.
     ///

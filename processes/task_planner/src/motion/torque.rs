@@ -16,6 +16,8 @@ use kinematics::dynamics::ArmInertia;
 use kinematics::{Arm, JOINTS, Joints};
 use trajectory::{Knot, Plan, PlanError};
 
+mod fastest;
+
 /// The share of the firmware's largest duty (the MX series' 96.25 %) a plan may ask of a joint:
 /// the rest is the servo's feedback's, to correct what the model misses. A design margin.
 pub const DUTY_SHARE: f64 = 0.75;

@@ -266,3 +266,33 @@ fn the_summary_gives_the_tower_bottom_to_top() {
         assert!(json.get(key).is_some(), "{key}");
     }
 }
+
+/// The task's lower bound is below what the planner takes on the same scene (the fake cell
+/// follows each plan exactly, so the planner's time is its plans' time, vision aside) and above
+/// the dwells alone.
+#[test]
+fn the_lower_bound_is_below_every_planned_run() {
+    let cfg = cfg();
+    let s = cfg.block_size_mm;
+    for (seed, task) in [(0, Task::Stack), (1, Task::Stack), (2, Task::Line)] {
+        let blocks = random_scene(seed, false, &cfg);
+        let seen: Vec<crate::scene::Seen> = blocks
+            .iter()
+            .map(|b| crate::scene::Seen {
+                color: b.color,
+                top_mm: [b.centre_mm[0], b.centre_mm[1], b.centre_mm[2] + 0.5 * s],
+                yaw_rad: b.yaw_rad,
+            })
+            .collect();
+        let bound = crate::bound::task_bound(&cfg, task, &seen, &hold_q(&cfg)).unwrap();
+        let (run, _) = run_task(task, blocks, seed, 200.0, |_, _, _| false);
+        assert_eq!(run.step, TaskStep::Done, "seed {seed}");
+        println!(
+            "seed {seed} {task:?}: bound {:.1} s ({:.1} moving), planner {:.1} s",
+            bound.total_s, bound.moving_s, run.elapsed_s
+        );
+        assert_eq!(bound.transfers, 8);
+        assert!(bound.moving_s > 0.0 && bound.total_s > bound.dwell_s);
+        assert!(bound.total_s < run.elapsed_s, "seed {seed}: {bound:?}");
+    }
+}

@@ -11,6 +11,7 @@
 //! number.
 
 pub mod arm;
+pub mod bound;
 pub mod camera;
 pub mod cell;
 pub mod gripper;
@@ -106,7 +107,12 @@ impl StackEvalOptions {
         }
     }
 
-    fn check(&self) -> Result<(), EvalError> {
+    /// Each option within its range, and colours only for pick-stack.
+    ///
+    /// # Errors
+    ///
+    /// [`EvalError::BadOption`] naming the option.
+    pub fn check(&self) -> Result<(), EvalError> {
         let bad = |what: &'static str, value: String, reason: &'static str| {
             Err(EvalError::BadOption {
                 what,
@@ -152,7 +158,7 @@ impl StackEvalOptions {
     }
 
     /// The planner's task, its colours checked against the cell.
-    fn planner_task(&self, cfg: &PlannerConfig) -> Result<Task, EvalError> {
+    pub fn planner_task(&self, cfg: &PlannerConfig) -> Result<Task, EvalError> {
         match self.task {
             TaskChoice::Stack => Ok(Task::Stack),
             TaskChoice::Line => Ok(Task::Line),
@@ -281,6 +287,9 @@ pub struct StackEvalReport {
     pub max_tilt_deg: f64,
     /// The servos' tracking error over every scene's cycles while following a plan, rad.
     pub tracking_error_rad: TrackingSummary,
+    /// The planner's task time over the scene's lower bound (`bound_s`), median and p90 over
+    /// the scenes that succeeded.
+    pub bound_ratio: Option<bound::BoundRatio>,
     /// Scenes that started pre-stacked.
     pub pre_stacked_scenes: usize,
     /// Simulated time, over all scenes, s.
@@ -421,6 +430,12 @@ pub fn evaluate_stack(
             .reduce(f64::max),
         max_tilt_deg: outcomes.iter().map(|o| o.max_tilt_deg).fold(0.0, f64::max),
         tracking_error_rad: tracking.summary(),
+        bound_ratio: bound::summarise(
+            &outcomes
+                .iter()
+                .filter_map(|o| o.bound_ratio)
+                .collect::<Vec<_>>(),
+        ),
         pre_stacked_scenes: specs.iter().filter(|s| s.pre_stacked).count(),
         simulated_s: outcomes.iter().map(|o| o.simulated_s).sum(),
         frames_rendered: outcomes.iter().map(|o| o.frames).sum(),

@@ -135,6 +135,11 @@ pub struct SceneOutcome {
     /// The histogram behind it (for the run's figures; not in the report).
     #[serde(skip)]
     pub tracking: TrackingHistogram,
+    /// The least time any planner could take on this scene under the same motor model
+    /// (`rexarm bound stack`), s; `null` where the bound has no answer (a block out of reach).
+    pub bound_s: Option<f64>,
+    /// `duration_s` over `bound_s` (a scene that succeeded).
+    pub bound_ratio: Option<f64>,
     /// Simulated time the scene ran (the planner's time plus the aftermath), s.
     pub simulated_s: f64,
     /// With tracing: the planner's log lines and the world's events, with the simulated time.
@@ -166,6 +171,10 @@ pub fn run_job(
     mut planner: Job,
 ) -> Result<(SceneOutcome, Job), EvalError> {
     let scene = world_scene(ctx.cell, spec)?;
+    let bound_s = matches!(planner, Job::Task(_))
+        .then(|| super::bound::scene_bound(ctx.planner, ctx.task, &scene).ok())
+        .flatten()
+        .map(|b| b.total_s);
     let mut cell = LockstepCell::new(ctx.cell, &scene, T0_NS, (ctx.true_arm, &ctx.planner.arm))?;
     let start: Vec<[f64; 3]> = cell.world().world().blocks().map(|b| b.centre_mm).collect();
     let rate_hz = u64::from(ctx.cell.camera().rate_hz.max(1));
@@ -377,6 +386,10 @@ pub fn run_job(
         max_tracking_mm,
         tracking_error_rad: tracking.summary(),
         tracking,
+        bound_s,
+        bound_ratio: bound_s
+            .filter(|b| success && *b > 0.0)
+            .map(|b| duration_s / b),
         simulated_s: (t - T0_NS) as f64 / 1e9,
         trace,
     };

@@ -200,6 +200,8 @@ fn max_tick_error(
 
 struct Cell {
     _dir: tempfile::TempDir,
+    config: String,
+    names: ServiceNames,
     cell: Proc,
     servo_loop: Proc,
     operator: Operator,
@@ -243,6 +245,8 @@ fn start_cell(tag: &str, cell_args: &[&str]) -> Cell {
     let core = CoreConfig::from_cell(&cfg, &CoreOptions::default()).unwrap();
     Cell {
         _dir: dir,
+        config,
+        names,
         cell,
         servo_loop,
         operator,
@@ -396,4 +400,76 @@ fn five_waypoints_with_corrupted_status_then_a_bus_outage() {
         Some(0),
         "virtual_cell exits cleanly on SIGTERM"
     );
+}
+
+/// `latency_probe servo --plans` (issue 15: the loop's lateness measured while plans are being
+/// checked): the probe takes the lease and sends 64-knot plans that hold the arm, the servo loop
+/// checks and accepts them all while the probe measures, and the arm stays where it was.
+#[test]
+fn latency_probe_sends_plans_to_check_while_it_measures_and_the_arm_holds() {
+    let mut rig = start_cell(
+        "servo-probe-plans",
+        &["--seed", "3", "--arduino-boot-ms", "300", "--no-camera"],
+    );
+    let mut probe =
+        std::process::Command::new(system_tests::release_bin_dir().join("latency_probe"))
+            .args([
+                "--config",
+                &rig.config,
+                "--namespace",
+                rig.names.namespace(),
+                "servo",
+                "--plans",
+                "--seconds",
+                "2",
+                "--json",
+            ])
+            .stdout(std::process::Stdio::piped())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap();
+    // Watch the arm without claiming the lease (the probe must get it).
+    let mut states = Vec::new();
+    let deadline = Instant::now() + Duration::from_secs(30);
+    while probe.try_wait().unwrap().is_none() {
+        assert!(Instant::now() < deadline, "the probe did not finish");
+        while let Some(s) = rig.operator.state.receive().unwrap() {
+            states.push(*s.payload());
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    let out = probe.wait_with_output().unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{stdout}\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_str(stdout.trim()).unwrap();
+    let plans = &v["plans"];
+    let n = |k: &str| plans[k].as_u64().unwrap_or_else(|| panic!("{k}: {v}"));
+    assert!(n("sent") >= 15, "a plan every 100 ms for 2 s: {plans}");
+    assert_eq!(n("rejected"), 0, "{plans}");
+    assert!(n("accepted") + 2 >= n("sent"), "{plans}");
+    assert!(v["samples"].as_u64().unwrap() > 1500, "{v}");
+    // The arm followed the probe's plans, and its goals stayed where it was: within a degree
+    // (the plans hold the present reading, which gravity's sag and the backlash put a few
+    // encoder ticks off the goal held before).
+    assert!(
+        states.iter().any(|s| s.mode() == Ok(ArmMode::Following)),
+        "never following"
+    );
+    let first = states.first().expect("arm/state samples").goal_rad;
+    for s in &states {
+        for j in 0..JOINT_COUNT {
+            assert!(
+                (s.goal_rad[j] - first[j]).abs() < 0.0175,
+                "joint {j} goal moved: {:?} -> {:?}",
+                first,
+                s.goal_rad
+            );
+        }
+    }
+    rig.servo_loop.stop();
+    rig.cell.stop();
 }

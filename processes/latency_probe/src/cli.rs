@@ -39,7 +39,7 @@ pub enum Command {
     /// machine's baseline (like cyclictest).
     Timer(RunArgs),
     /// The running servo loop's wake-up lateness and cycle duration, from its arm/state samples.
-    Servo(RunArgs),
+    Servo(ServoArgs),
     /// Round trips of a 32-byte sample and a 640x480 RGB + depth frame to a peer process, over
     /// iceoryx2 and over a Unix-domain socket.
     Ipc(IpcArgs),
@@ -52,7 +52,8 @@ impl Command {
     /// Whether the output is JSON.
     pub fn json(&self) -> bool {
         match self {
-            Command::Timer(a) | Command::Servo(a) => a.json,
+            Command::Timer(a) => a.json,
+            Command::Servo(a) => a.run.json,
             Command::Ipc(a) => a.run.json,
             Command::Echo(_) => false,
         }
@@ -77,6 +78,19 @@ pub struct RunArgs {
     /// Also write a histogram picture (PNG) here.
     #[arg(long, value_name = "FILE.png")]
     pub plot: Option<PathBuf>,
+}
+
+/// The options of `servo`.
+#[derive(Debug, Clone, Args)]
+pub struct ServoArgs {
+    /// What every mode takes.
+    #[command(flatten)]
+    pub run: RunArgs,
+    /// Keep the servo loop's motion check busy meanwhile: take the commander lease and send a
+    /// 64-knot plan every 100 ms, each holding the arm where it is (the figure while plans are
+    /// being checked).
+    #[arg(long)]
+    pub plans: bool,
 }
 
 /// The options of `ipc`.
@@ -233,7 +247,12 @@ fn run_timer(cell: &CellConfig, args: &RunArgs) -> Result<String, ProbeError> {
     )
 }
 
-fn run_servo(cell: &CellConfig, namespace: &str, args: &RunArgs) -> Result<String, ProbeError> {
+fn run_servo(
+    cell: &CellConfig,
+    namespace: &str,
+    servo_args: &ServoArgs,
+) -> Result<String, ProbeError> {
+    let args = &servo_args.run;
     let duration_ns = args.duration_ns()?;
     let rt = RealtimeConfig {
         core: args.core(cell.realtime())?,
@@ -241,7 +260,13 @@ fn run_servo(cell: &CellConfig, namespace: &str, args: &RunArgs) -> Result<Strin
     };
     let names = ServiceNames::new(namespace)?;
     let load = start_load(args, rt.core)?;
-    let run = servo::measure(&names, rt.period_ns(), rt.core, duration_ns)?;
+    let run = servo::measure(
+        &names,
+        rt.period_ns(),
+        rt.core,
+        duration_ns,
+        servo_args.plans,
+    )?;
     let settings = settings(
         "servo",
         args,
@@ -258,11 +283,16 @@ fn run_servo(cell: &CellConfig, namespace: &str, args: &RunArgs) -> Result<Strin
         serde_json::to_value(s).unwrap_or(Value::Null)
     });
     let title = format!(
-        "latency_probe servo: {} on core {}, {:.1} s{}",
+        "latency_probe servo: {} on core {}, {:.1} s{}{}",
         names.arm_state(),
         rt.core,
         settings.elapsed_s,
-        if settings.load { ", load" } else { "" }
+        if settings.load { ", load" } else { "" },
+        if servo_args.plans {
+            ", plans being checked"
+        } else {
+            ""
+        }
     );
     let extras = || {
         vec![
@@ -273,6 +303,7 @@ fn run_servo(cell: &CellConfig, namespace: &str, args: &RunArgs) -> Result<Strin
             ("seq_resets", json!(t.seq_resets)),
             ("invalid_samples", json!(run.invalid_samples)),
             ("status", status.clone()),
+            ("plans", json!(run.plans)),
             ("service", json!(names.arm_state().to_string())),
         ]
     };
@@ -292,6 +323,12 @@ fn run_servo(cell: &CellConfig, namespace: &str, args: &RunArgs) -> Result<Strin
                 s.overruns, s.cycles, s.overruns_start, s.overruns_end
             )),
             None => out.push_str("arm/status: not published; no servo_loop overrun counter\n"),
+        }
+        if let Some(p) = run.plans {
+            out.push_str(&format!(
+                "plans checked meanwhile: {} sent, {} accepted, {} refused\n",
+                p.sent, p.accepted, p.rejected
+            ));
         }
         out
     };

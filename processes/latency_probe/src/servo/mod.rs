@@ -6,6 +6,7 @@
 //! by seq gaps and reported apart from the loop's own overruns ([`track`]). The servo loop's
 //! `arm/status` counter of overruns is read at the start and the end when it is published.
 
+pub mod feeder;
 pub mod track;
 
 use std::time::Duration;
@@ -18,6 +19,7 @@ use shared_types::services::{ARM_STATE_QOS, ARM_STATUS_QOS, ServiceNames};
 use shared_types::{ArmStateV1, ArmStatusV2};
 
 use crate::{ProbeError, signals};
+use feeder::{FeedCounts, PlanFeeder};
 use track::StateTracker;
 
 /// How long the probe waits for the first `arm/state` sample.
@@ -68,6 +70,8 @@ pub struct ServoRun {
     pub elapsed_ns: u64,
     /// Warnings about the probe's own thread.
     pub warnings: Vec<String>,
+    /// With `--plans`: the plans sent to keep the motion check busy, and what became of them.
+    pub plans: Option<FeedCounts>,
 }
 
 /// Pins the poller away from the measured core (its wake-ups must not disturb the loop there).
@@ -90,15 +94,22 @@ fn pin_away_from(measured_core: usize) -> Vec<String> {
     .warnings()
 }
 
-/// Reads `arm/state` (and `arm/status`) under `names` for `duration_ns` from the first sample.
+/// Reads `arm/state` (and `arm/status`) under `names` for `duration_ns` from the first sample;
+/// with `plans`, sends the servo loop plans to check all the while ([`feeder`]).
 pub fn measure(
     names: &ServiceNames,
     period_ns: u64,
     measured_core: usize,
     duration_ns: u64,
+    plans: bool,
 ) -> Result<ServoRun, ProbeError> {
     let warnings = pin_away_from(measured_core);
     let node = crate::ipc::node()?;
+    let mut feeder = if plans {
+        Some(PlanFeeder::open(&node, names)?)
+    } else {
+        None
+    };
     let state_service = ARM_STATE_QOS
         .apply(
             node.service_builder(names.arm_state())
@@ -138,17 +149,21 @@ pub fn measure(
         status: None,
         elapsed_ns: 0,
         warnings,
+        plans: None,
     };
+    let mut newest_state: Option<ArmStateV1> = None;
     let mut first_status: Option<ArmStatusV2> = None;
     let mut last_status: Option<ArmStatusV2> = None;
-    let mut drain_status = |first: &mut Option<ArmStatusV2>| -> Result<(), ProbeError> {
+    let drain_status = |first: &mut Option<ArmStatusV2>,
+                        last: &mut Option<ArmStatusV2>|
+     -> Result<(), ProbeError> {
         while let Some(s) = status
             .receive()
             .map_err(ProbeError::ipc("receiving arm/status"))?
         {
             let s = *s.payload();
             first.get_or_insert(s);
-            last_status = Some(s);
+            *last = Some(s);
         }
         Ok(())
     };
@@ -172,8 +187,12 @@ pub fn measure(
                 .observe(s.seq, s.stamp_ns, s.wake_lateness_ns, s.cycle_duration_ns);
             run.lateness_ns.push(s.wake_lateness_ns);
             run.cycle_ns.push(s.cycle_duration_ns);
+            newest_state = Some(*s);
         }
-        drain_status(&mut first_status)?;
+        drain_status(&mut first_status, &mut last_status)?;
+        if let Some(f) = feeder.as_mut() {
+            f.tick(now_ns, newest_state.as_ref(), last_status.as_ref())?;
+        }
         if got {
             last_sample_ns = now_ns;
             start_ns.get_or_insert(now_ns);
@@ -198,7 +217,10 @@ pub fn measure(
         }
         std::thread::sleep(POLL_PERIOD);
     }
-    drain_status(&mut first_status)?;
+    drain_status(&mut first_status, &mut last_status)?;
+    if let Some(f) = feeder {
+        run.plans = Some(f.finish(monotonic_ns())?);
+    }
     run.elapsed_ns = start_ns.map_or(0, |t0| monotonic_ns().saturating_sub(t0));
     if let (Some(first), Some(last)) = (first_status, last_status) {
         run.status = Some(StatusCounters::between(&first, &last));

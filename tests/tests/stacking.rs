@@ -104,6 +104,7 @@ fn killed_detector_and_planner_are_restarted_and_the_tower_is_finished() {
     );
     // The planner logs `COLOR placed: layer N, ...` after each verified place.
     set.wait_for_child_lines("task_planner", " placed: layer", 2, RUN_TIMEOUT);
+    let (_, tokens) = services_of(names.namespace());
     let detector = set.pid_of("block_detector").unwrap();
     // SAFETY: SIGKILL to a pid the supervisor started for this test's set.
     unsafe { libc::kill(detector, libc::SIGKILL) };
@@ -136,6 +137,7 @@ fn killed_detector_and_planner_are_restarted_and_the_tower_is_finished() {
     // (the new planner sets the held block down where the arm is before it looks again).
     let counts = assert_truth_tower(&set);
     assert_eq!(counts["dropped"].as_u64(), Some(0), "truth: {counts}");
+    assert_nothing_left(names.namespace(), &tokens);
     eprintln!("after two SIGKILLs: {counts}");
 }
 
@@ -184,6 +186,7 @@ fn gripper_stall_sigterm_and_sigkill_mid_carry_and_a_killed_camera_finish_the_to
         &["--task", "stack", "--scene-seed", &seed],
     );
     set.wait_for_child_lines("task_planner", " placed: layer", 2, RUN_TIMEOUT);
+    let (_, tokens) = services_of(names.namespace());
 
     wait_mid_carry(&mut set);
     let cell = set.pid_of("virtual_cell").unwrap();
@@ -227,7 +230,18 @@ fn gripper_stall_sigterm_and_sigkill_mid_carry_and_a_killed_camera_finish_the_to
     assert_summary_done(&set);
     let counts = assert_truth_tower(&set);
     assert_eq!(counts["dropped"].as_u64(), Some(0), "truth: {counts}");
+    assert_nothing_left(names.namespace(), &tokens);
     eprintln!("after a gripper stall, SIGTERM and SIGKILL mid-carry and a killed camera: {counts}");
+}
+
+/// Nothing of the namespace is left once the set has ended: no service, no file of the
+/// `tokens` taken while it ran (a process killed with SIGKILL leaves its files; the next node
+/// created, and the supervisor at its end, clean them).
+fn assert_nothing_left(namespace: &str, tokens: &[String]) {
+    let (left, _) = services_of(namespace);
+    assert!(left.is_empty(), "services left: {left:?}");
+    let files = files_with(tokens);
+    assert!(files.is_empty(), "files left: {files:?}");
 }
 
 /// The iceoryx2 services of `namespace` and the tokens their files are named by.
@@ -309,8 +323,5 @@ fn sigterm_to_the_supervisor_leaves_nothing() {
         alive.is_empty(),
         "still alive after the supervisor: {alive:?}"
     );
-    let (left, _) = services_of(&ns);
-    assert!(left.is_empty(), "services left: {left:?}");
-    let files = files_with(&tokens);
-    assert!(files.is_empty(), "files left: {files:?}");
+    assert_nothing_left(&ns, &tokens);
 }

@@ -28,6 +28,7 @@ pub mod grasp;
 pub mod ik;
 mod se3;
 pub mod solids;
+pub mod urdf;
 
 pub use arm::{Arm, JointLimit, LinkLengths};
 pub use dh::{ChainFrames, DhRow, DhTable, FrameSet, JOINT_NAMES, chain};

@@ -23,6 +23,7 @@ mod plan_cmd;
 pub mod record;
 mod repeat_cmd;
 mod teach_cmd;
+mod urdf_cmd;
 mod waypoints;
 
 pub use calibrate_cmd::{CalibrateArgs, CalibrateStep};
@@ -78,6 +79,9 @@ pub enum Command {
     /// A lower bound on a task's time for one scene under the cell's motor model (each transfer
     /// time-optimal, the pump's dwells kept, vision and collisions left out).
     Bound(bound_cmd::BoundArgs),
+    /// The arm as a URDF, from the DH table (or an arm calibration): the root link is the board
+    /// at the base's axis, the last link the cup's face, joint zeros the motor frame's.
+    Urdf(urdf_cmd::UrdfArgs),
 }
 
 /// How a command failed, and so which exit status it gets.
@@ -124,6 +128,7 @@ pub fn run(cli: Cli) -> ExitCode {
         Command::Record(args) => (record::record(&cli.config, args), false),
         Command::Eval(args) => (eval::eval(&cli.config, args), args.what.json()),
         Command::Bound(args) => (bound_cmd::bound(&cli.config, args), args.what.json()),
+        Command::Urdf(args) => (urdf_cmd::urdf_cmd(&cli.config, args), false),
     };
     let mut stdout = std::io::stdout().lock();
     match result {

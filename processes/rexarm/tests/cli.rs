@@ -292,3 +292,46 @@ fn se3_of_the_cli_matches_the_library() {
     let again = Se3::from_position_rpy(pose.position_mm(), [rpy[0], rpy[1], rpy[2]]);
     assert!(again.angle_to(&pose) < 1e-12);
 }
+
+/// `rexarm urdf`: the config's arm as URDF on stdout (its FK is checked in
+/// `libs/kinematics/tests/urdf.rs`), the servos' stall torques as efforts, `--out` writes the
+/// same text, an arm calibration's errors change the origins, a bad calibration file exits 1.
+#[test]
+fn urdf_prints_the_arm_and_takes_a_calibration() {
+    let out = rexarm(&["urdf"]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8(out.stdout).unwrap();
+    assert!(text.starts_with("<?xml"), "{text}");
+    assert_eq!(text.matches(r#"type="revolute""#).count(), 6);
+    assert_eq!(text.matches(r#"effort="2.5""#).count(), 3, "three MX-28");
+    assert_eq!(text.matches(r#"effort="1.5""#).count(), 3, "three AX-12A");
+    assert!(text.contains(r#"<link name="cup">"#) && text.contains(r#"<link name="world"/>"#));
+
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("rexarm.urdf");
+    let o = rexarm(&["urdf", "--out", file.to_str().unwrap()]);
+    assert!(o.status.success());
+    assert_eq!(std::fs::read_to_string(&file).unwrap(), text);
+
+    let calib = dir.path().join("arm.toml");
+    std::fs::write(
+        &calib,
+        "zero_offset_deg = [0.5, -0.3, 0.2, 0.0, 0.1, 0.0]\nlink_error_mm = [0.4, -0.2, 0.3, 0.1, -0.5]\n\
+         transfers = 12\nrms_nominal_mm = 4.0\nrms_fitted_mm = 1.0\n",
+    )
+    .unwrap();
+    let o = rexarm(&["urdf", "--arm-calib", calib.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_ne!(String::from_utf8(o.stdout).unwrap(), text);
+    let bad = std::fs::read_to_string(&calib)
+        .unwrap()
+        .replace("[0.5, -0.3", "[45.0, -0.3");
+    std::fs::write(&calib, bad).unwrap();
+    let o = rexarm(&["urdf", "--arm-calib", calib.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("arm.toml"));
+}

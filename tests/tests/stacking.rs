@@ -325,3 +325,36 @@ fn sigterm_to_the_supervisor_leaves_nothing() {
     );
     assert_nothing_left(&ns, &tokens);
 }
+
+/// SIGKILL to the virtual cell after two placements: the hardware's power fails and comes back
+/// with the board swept clean (the restarted cell starts its scene anew, the arm at its start).
+/// The servo loop reports the bus lost and holds, reconnects to the new cell's servos, the
+/// planner sees its tower gone and builds it again, and the new world's truth has the tower.
+#[test]
+fn a_killed_virtual_cell_comes_back_as_a_new_board_and_the_tower_is_built_on_it() {
+    let names = ServiceNames::isolated("stack-kill-cell").unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let seed = seed();
+    let mut set = SupervisedSet::start(
+        dir.path(),
+        names.namespace(),
+        &["--task", "stack", "--scene-seed", &seed],
+    );
+    set.wait_for_child_lines("task_planner", " placed: layer", 2, RUN_TIMEOUT);
+    let cell = set.pid_of("virtual_cell").unwrap();
+    // SAFETY: SIGKILL to a pid the supervisor started for this test's set.
+    unsafe { libc::kill(cell, libc::SIGKILL) };
+    set.wait_for_lines("restarting virtual_cell (pid", 1, Duration::from_secs(30));
+    let code = set.wait_exit(RUN_TIMEOUT);
+    assert_eq!(code, Some(0), "the run did not end with the task done");
+    assert!(
+        set.child_log("servo_loop").contains("bus-lost"),
+        "the servo loop never reported the bus lost"
+    );
+    assert_summary_done(&set);
+    // The new board's truth: its own eight grasps, the tower, nothing dropped.
+    let counts = assert_truth_tower(&set);
+    assert_eq!(counts["dropped"].as_u64(), Some(0), "truth: {counts}");
+    assert_eq!(counts["grasped"].as_u64(), Some(8), "truth: {counts}");
+    eprintln!("after SIGKILL of the virtual cell: {counts}");
+}

@@ -41,6 +41,19 @@ fn strings(v: &serde_json::Value) -> Vec<String> {
         .collect()
 }
 
+/// The supervised set stacking scene `REXARM_STACK_SEED` on its own namespace (`tag`) and run
+/// directory (kept until the set is dropped: bind it, and drop the set first).
+fn start_stack(tag: &str) -> (ServiceNames, tempfile::TempDir, SupervisedSet) {
+    let names = ServiceNames::isolated(tag).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let set = SupervisedSet::start(
+        dir.path(),
+        names.namespace(),
+        &["--task", "stack", "--scene-seed", &seed()],
+    );
+    (names, dir, set)
+}
+
 /// The planner's summary says the tower is done, in order.
 fn assert_summary_done(set: &SupervisedSet) {
     let s = set.json("summary.json");
@@ -69,14 +82,7 @@ fn assert_truth_tower(set: &SupervisedSet) -> serde_json::Value {
 
 #[test]
 fn the_real_set_stacks_eight_blocks() {
-    let names = ServiceNames::isolated("stack-eight").unwrap();
-    let dir = tempfile::tempdir().unwrap();
-    let seed = seed();
-    let mut set = SupervisedSet::start(
-        dir.path(),
-        names.namespace(),
-        &["--task", "stack", "--scene-seed", &seed],
-    );
+    let (_names, _dir, mut set) = start_stack("stack-eight");
     let code = set.wait_exit(RUN_TIMEOUT);
     assert_eq!(code, Some(0), "the run did not end with the task done");
     assert_summary_done(&set);
@@ -86,22 +92,16 @@ fn the_real_set_stacks_eight_blocks() {
     let s = set.json("summary.json");
     assert_eq!(s["dropped"].as_u64(), Some(0), "{s}");
     eprintln!(
-        "stacked in {:.1} s of planner time ({:.1} s wall for the whole run), seed {seed}",
+        "stacked in {:.1} s of planner time ({:.1} s wall for the whole run), seed {}",
         s["duration_s"].as_f64().unwrap_or(f64::NAN),
-        set.elapsed_s()
+        set.elapsed_s(),
+        seed()
     );
 }
 
 #[test]
 fn killed_detector_and_planner_are_restarted_and_the_tower_is_finished() {
-    let names = ServiceNames::isolated("stack-kill").unwrap();
-    let dir = tempfile::tempdir().unwrap();
-    let seed = seed();
-    let mut set = SupervisedSet::start(
-        dir.path(),
-        names.namespace(),
-        &["--task", "stack", "--scene-seed", &seed],
-    );
+    let (names, _dir, mut set) = start_stack("stack-kill");
     // The planner logs `COLOR placed: layer N, ...` after each verified place.
     set.wait_for_child_lines("task_planner", " placed: layer", 2, RUN_TIMEOUT);
     let (_, tokens) = services_of(names.namespace());
@@ -177,14 +177,7 @@ fn wait_next_place(set: &mut SupervisedSet) {
 /// and goes on.
 #[test]
 fn gripper_stall_sigterm_and_sigkill_mid_carry_and_a_killed_camera_finish_the_tower() {
-    let names = ServiceNames::isolated("stack-kill-loop").unwrap();
-    let dir = tempfile::tempdir().unwrap();
-    let seed = seed();
-    let mut set = SupervisedSet::start(
-        dir.path(),
-        names.namespace(),
-        &["--task", "stack", "--scene-seed", &seed],
-    );
+    let (names, _dir, mut set) = start_stack("stack-kill-loop");
     set.wait_for_child_lines("task_planner", " placed: layer", 2, RUN_TIMEOUT);
     let (_, tokens) = services_of(names.namespace());
 
@@ -289,12 +282,8 @@ fn files_with(tokens: &[String]) -> Vec<String> {
 
 #[test]
 fn sigterm_to_the_supervisor_leaves_nothing() {
-    let names = ServiceNames::isolated("stack-sigterm").unwrap();
+    let (names, _dir, mut set) = start_stack("stack-sigterm");
     let ns = names.namespace().to_owned();
-    let dir = tempfile::tempdir().unwrap();
-    let seed = seed();
-    let mut set =
-        SupervisedSet::start(dir.path(), &ns, &["--task", "stack", "--scene-seed", &seed]);
     set.wait_for_child_lines(
         "task_planner",
         "task stack started",
@@ -332,15 +321,9 @@ fn sigterm_to_the_supervisor_leaves_nothing() {
 /// planner sees its tower gone and builds it again, and the new world's truth has the tower.
 #[test]
 fn a_killed_virtual_cell_comes_back_as_a_new_board_and_the_tower_is_built_on_it() {
-    let names = ServiceNames::isolated("stack-kill-cell").unwrap();
-    let dir = tempfile::tempdir().unwrap();
-    let seed = seed();
-    let mut set = SupervisedSet::start(
-        dir.path(),
-        names.namespace(),
-        &["--task", "stack", "--scene-seed", &seed],
-    );
+    let (names, _dir, mut set) = start_stack("stack-kill-cell");
     set.wait_for_child_lines("task_planner", " placed: layer", 2, RUN_TIMEOUT);
+    let (_, tokens) = services_of(names.namespace());
     let cell = set.pid_of("virtual_cell").unwrap();
     // SAFETY: SIGKILL to a pid the supervisor started for this test's set.
     unsafe { libc::kill(cell, libc::SIGKILL) };
@@ -356,5 +339,6 @@ fn a_killed_virtual_cell_comes_back_as_a_new_board_and_the_tower_is_built_on_it(
     let counts = assert_truth_tower(&set);
     assert_eq!(counts["dropped"].as_u64(), Some(0), "truth: {counts}");
     assert_eq!(counts["grasped"].as_u64(), Some(8), "truth: {counts}");
+    assert_nothing_left(names.namespace(), &tokens);
     eprintln!("after SIGKILL of the virtual cell: {counts}");
 }

@@ -212,6 +212,21 @@ pub fn predict(arm: &Arm, t: &Transfer) -> [f64; 3] {
     [landed.x, landed.y, axis.y.atan2(axis.x)]
 }
 
+/// The cup's miss at each of `targets_mm`: where `true_arm` puts the cup when `model` aims it
+/// top-down there (yaw 0, IK from zero joints), minus the target, mm; targets `model` cannot
+/// reach are left out. What a calibration buys, judged against an arm whose truth is known.
+pub fn cup_misses<'a>(
+    model: &'a Arm,
+    true_arm: &'a Arm,
+    targets_mm: impl IntoIterator<Item = [f64; 3]> + 'a,
+) -> impl Iterator<Item = Vector3<f64>> + 'a {
+    targets_mm.into_iter().filter_map(move |p| {
+        let target = crate::grasp::top_down(p, 0.0);
+        let solved = crate::ik::solve(model, &target, &[0.0; JOINTS]).ok()?;
+        Some(true_arm.fk(&solved.best()).translation_mm - target.translation_mm)
+    })
+}
+
 /// A yaw difference folded onto a quarter turn's symmetry: -pi/4..pi/4.
 fn quarter_wrap(d_rad: f64) -> f64 {
     let q = std::f64::consts::FRAC_PI_2;

@@ -83,23 +83,19 @@ pub fn task_bound(
             support_z_mm: f64::from(slot.layer.saturating_sub(1)) * s,
             yaw_rad: slot.yaw_rad,
         };
+        let unreachable = |error| BoundError::Unreachable { slot: index, error };
+        let places = motion.place_poses(start_q, &dest).map_err(unreachable)?;
         let mut grips = Vec::new();
-        let mut places = Vec::new();
         let mut error = None;
         for block in blocks.iter().filter(|b| b.color == slot.color) {
-            match motion.transfer_poses(start_q, block, &dest) {
-                Ok((g, p)) => {
-                    grips.extend(g);
-                    if places.is_empty() {
-                        places = p;
-                    }
-                }
+            match motion.grip_poses(start_q, block) {
+                Ok(g) => grips.extend(g),
                 Err(e) => error = Some(e),
             }
         }
-        if grips.is_empty() || places.is_empty() {
+        if grips.is_empty() {
             return Err(match error {
-                Some(error) => BoundError::Unreachable { slot: index, error },
+                Some(e) => unreachable(e),
                 None => BoundError::Missing {
                     color: slot.color.name(),
                     slot: index,

@@ -81,22 +81,19 @@ fn spots() -> Vec<[f64; 4]> {
 
 /// Cup position error of `model` against `true_arm` at grasps over the board, mm, per axis.
 fn cup_errors(model: &Arm, true_arm: &Arm) -> [f64; 3] {
-    let mut worst = [0.0f64; 3];
-    for x in [80.0, 120.0, 160.0] {
-        for y in [-100.0, -30.0, 30.0, 100.0] {
-            for z in [35.0, 140.0, 280.0] {
-                let Ok(s) = ik::solve(model, &grasp::top_down([x, y, z], 0.0), &[0.0; JOINTS])
-                else {
-                    continue;
-                };
-                let at = true_arm.fk(&s.best()).translation_mm;
-                for i in 0..3 {
-                    worst[i] = worst[i].max((at[i] - [x, y, z][i]).abs());
-                }
-            }
-        }
-    }
-    worst
+    let grid = [80.0, 120.0, 160.0].into_iter().flat_map(|x| {
+        [-100.0, -30.0, 30.0, 100.0]
+            .into_iter()
+            .flat_map(move |y| [35.0, 140.0, 280.0].map(|z| [x, y, z]))
+    });
+    worst_per_axis(cup_misses(model, true_arm, grid))
+}
+
+/// The largest miss along each axis, mm.
+fn worst_per_axis(misses: impl Iterator<Item = Vector3<f64>>) -> [f64; 3] {
+    misses.fold([0.0; 3], |w, m| {
+        core::array::from_fn(|i| w[i].max(m[i].abs()))
+    })
 }
 
 #[test]

@@ -14,32 +14,34 @@ const SET_DOWN_RISES: u32 = 6;
 
 impl MotionPlanner<'_> {
     /// Every pose in which the cup holds `block` on its top face (each quarter turn and IK
-    /// branch), and every pose in which it lets it go at `dest` (each placement the planner
-    /// knows, top or side), as joints: what the task's lower bound (`crate::bound`) chooses
-    /// among. `q0` only orders them.
+    /// branch), as joints: the grips the task's lower bound (`crate::bound`) chooses among.
+    /// `q0` only orders them.
     ///
     /// # Errors
     ///
-    /// [`MotionError`] when the block or the destination is out of reach.
-    pub fn transfer_poses(
-        &self,
-        q0: &Joints,
-        block: &Seen,
-        dest: &Dest,
-    ) -> Result<(Vec<Joints>, Vec<Joints>), MotionError> {
+    /// [`MotionError`] when the block is out of reach.
+    pub fn grip_poses(&self, q0: &Joints, block: &Seen) -> Result<Vec<Joints>, MotionError> {
         // The grip alone (no approach from above: the bound leaves the lift out).
         let top = block.top_mm;
-        let grips = self
+        Ok(self
             .vertical_pairs(q0, top, top, block.yaw_rad, "the block")?
             .into_iter()
             .map(|(_, grip)| grip)
-            .collect();
-        let places = self
+            .collect())
+    }
+
+    /// Every pose in which the cup lets a block go at `dest` (each placement the planner
+    /// knows, top or side), as joints: the bound's placing poses. `q0` only orders them.
+    ///
+    /// # Errors
+    ///
+    /// [`MotionError`] when the destination is out of reach.
+    pub fn place_poses(&self, q0: &Joints, dest: &Dest) -> Result<Vec<Joints>, MotionError> {
+        Ok(self
             .place_options(q0, dest)?
             .into_iter()
             .map(|p| p.place)
-            .collect();
-        Ok((grips, places))
+            .collect())
     }
 
     /// Seed Eq. 14: from the pre-place pose `p_r` (or from anywhere, through it), set the held

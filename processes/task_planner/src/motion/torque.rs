@@ -133,7 +133,8 @@ mod tests {
     use super::*;
     use trajectory::TimeScaling;
 
-    const MODELS: [Model; JOINTS] = [
+    /// The Rexarm's servos, base first (`config/cell.toml`).
+    pub(super) const MODELS: [Model; JOINTS] = [
         Model::Mx28,
         Model::Mx28,
         Model::Mx28,

@@ -1,7 +1,7 @@
 //! The arm calibration routine on a fake cell whose arm is off its table.
 
-use kinematics::calibration::ArmErrors;
-use kinematics::{Arm, JOINTS, grasp, ik};
+use kinematics::Arm;
+use kinematics::calibration::{ArmErrors, cup_misses};
 
 use super::fake_cell::FakeCell;
 use super::{DT_NS, cfg, hold_q, random_scene};
@@ -18,22 +18,14 @@ fn truth() -> ArmErrors {
 
 /// Worst cup miss (x, y, z) of `model` on `true_arm` over top-down grasps on the board, mm.
 fn cup_errors(model: &Arm, true_arm: &Arm) -> [f64; 3] {
-    let mut worst = [0.0f64; 3];
-    for x in [-160.0, -80.0, 80.0, 160.0] {
-        for y in [-120.0, 0.0, 120.0] {
-            for z in [35.0, 140.0] {
-                let Ok(s) = ik::solve(model, &grasp::top_down([x, y, z], 0.0), &[0.0; JOINTS])
-                else {
-                    continue;
-                };
-                let at = true_arm.fk(&s.best()).translation_mm;
-                for i in 0..3 {
-                    worst[i] = worst[i].max((at[i] - [x, y, z][i]).abs());
-                }
-            }
-        }
-    }
-    worst
+    let grid = [-160.0, -80.0, 80.0, 160.0].into_iter().flat_map(|x| {
+        [-120.0, 0.0, 120.0]
+            .into_iter()
+            .flat_map(move |y| [35.0, 140.0].map(|z| [x, y, z]))
+    });
+    cup_misses(model, true_arm, grid).fold([0.0; 3], |w, m| {
+        core::array::from_fn(|i| w[i].max(m[i].abs()))
+    })
 }
 
 #[test]

@@ -2,8 +2,8 @@
 //! calibration routine (`task_planner --task calibrate-arm`) run in a lockstep cell of the same
 //! hidden arm and camera, on a scene of its own, before the scenes.
 
-use kinematics::calibration::Fit;
-use kinematics::{Arm, JOINTS, grasp, ik};
+use kinematics::calibration::{Fit, cup_misses};
+use kinematics::{Arm, JOINTS};
 use serde::Serialize;
 use task_planner::{ArmCalibrator, Job};
 
@@ -48,20 +48,16 @@ pub struct ArmReport {
 /// The worst distance between where `model` means to put the cup and where `true_arm` puts it,
 /// over top-down grasps on a grid of the board (heights of one to eight blocks), mm.
 pub fn cup_miss_mm(model: &Arm, true_arm: &Arm, block_mm: f64) -> f64 {
-    let mut worst: f64 = 0.0;
-    for x in [-200.0, -150.0, -100.0, -50.0, 50.0, 100.0, 150.0, 200.0] {
-        for y in [-200.0, -100.0, 0.0, 100.0, 200.0] {
-            for layers in [1.0, 3.0, 8.0] {
-                let target = grasp::top_down([x, y, layers * block_mm], 0.0);
-                let Ok(s) = ik::solve(model, &target, &[0.0; JOINTS]) else {
-                    continue;
-                };
-                let at = true_arm.fk(&s.best()).translation_mm;
-                worst = worst.max((at - target.translation_mm).norm());
-            }
-        }
-    }
-    worst
+    let grid = [-200.0, -150.0, -100.0, -50.0, 50.0, 100.0, 150.0, 200.0]
+        .into_iter()
+        .flat_map(|x| {
+            [-200.0, -100.0, 0.0, 100.0, 200.0]
+                .into_iter()
+                .flat_map(move |y| [1.0, 3.0, 8.0].map(|layers| [x, y, layers * block_mm]))
+        });
+    cup_misses(model, true_arm, grid)
+        .map(|m| m.norm())
+        .fold(0.0, f64::max)
 }
 
 /// Runs the calibration routine in a lockstep cell of `ctx` (its hidden arm and camera); the

@@ -136,19 +136,11 @@ impl TorqueModel {
 
 #[cfg(test)]
 mod tests {
+    use super::super::tests::MODELS;
     use super::*;
     use dynamixel::model::Model;
     use dynamixel::motor::MotorSpec;
     use kinematics::Arm;
-
-    const MODELS: [Model; JOINTS] = [
-        Model::Mx28,
-        Model::Mx28,
-        Model::Mx28,
-        Model::Ax12a,
-        Model::Ax12a,
-        Model::Ax12a,
-    ];
 
     fn model() -> TorqueModel {
         TorqueModel::new(Arm::rexarm(), MODELS, 0.025, 35.0)

@@ -132,6 +132,10 @@ pub struct FitOptions {
     pub yaw_sigma_rad: f64,
     /// Gauss-Newton iterations at most.
     pub iterations: usize,
+    /// The fit is kept only when its leave-one-out RMS miss is at most this share of the
+    /// nominal arm's: a fit that predicts the moves it did not see no better is fitting the
+    /// camera's own error, not the arm's, and would move the aim as much as it gains.
+    pub max_holdout_ratio: f64,
 }
 
 impl Default for FitOptions {
@@ -145,6 +149,7 @@ impl Default for FitOptions {
             xy_sigma_mm: 1.0,
             yaw_sigma_rad: 1.0f64.to_radians(),
             iterations: 20,
+            max_holdout_ratio: 0.8,
         }
     }
 }
@@ -152,8 +157,15 @@ impl Default for FitOptions {
 /// What a fit found.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Fit {
-    /// The errors found.
+    /// The errors to plan with: the fit's when it was accepted, else none (the nominal arm).
     pub errors: ArmErrors,
+    /// The errors the fit found, accepted or not.
+    pub fitted: ArmErrors,
+    /// Whether the fit predicts moves it did not see better than the nominal arm
+    /// ([`FitOptions::max_holdout_ratio`]).
+    pub accepted: bool,
+    /// RMS miss of each transfer predicted by a fit of the others (leave-one-out), mm.
+    pub rms_holdout_mm: f64,
     /// RMS distance between where each block was seen and where the nominal arm says it went, mm.
     pub rms_nominal_mm: f64,
     /// ... and where the fitted arm says it went, mm.
@@ -227,6 +239,22 @@ pub fn cup_misses<'a>(
     })
 }
 
+/// RMS distance, across the board, between where each block of `transfers` was seen after its
+/// move and where `arm` says it went, mm (0 for none).
+pub fn rms_miss_mm(arm: &Arm, transfers: &[Transfer]) -> f64 {
+    if transfers.is_empty() {
+        return 0.0;
+    }
+    let sum: f64 = transfers
+        .iter()
+        .map(|t| {
+            let e = residual(arm, t);
+            e[0] * e[0] + e[1] * e[1]
+        })
+        .sum();
+    (sum / transfers.len() as f64).sqrt()
+}
+
 /// A yaw difference folded onto a quarter turn's symmetry: -pi/4..pi/4.
 fn quarter_wrap(d_rad: f64) -> f64 {
     let q = std::f64::consts::FRAC_PI_2;
@@ -290,19 +318,32 @@ pub fn fit(nominal: &Arm, transfers: &[Transfer], opts: &FitOptions) -> Result<F
         .copied()
         .filter(|&i| misses[i] <= limit)
         .collect();
-    if kept.len() < transfers.len() && kept.len() >= MIN_TRANSFERS {
+    let used = if kept.len() < transfers.len() && kept.len() >= MIN_TRANSFERS {
         p = solve(nominal, transfers, &kept, opts)?;
-    }
+        kept
+    } else {
+        all
+    };
     let errors = ArmErrors::from_params(&p);
     let fitted = errors.apply(nominal)?;
     let residuals: Vec<[f64; 3]> = transfers.iter().map(|t| residual(&fitted, t)).collect();
     let rms = |res: &[[f64; 3]]| {
         (res.iter().map(|e| e[0] * e[0] + e[1] * e[1]).sum::<f64>() / res.len() as f64).sqrt()
     };
-    let nominal_res: Vec<[f64; 3]> = transfers.iter().map(|t| residual(nominal, t)).collect();
+    let rms_nominal_mm = rms_miss_mm(nominal, transfers);
+    // Judged on the transfers the fit used, against the nominal arm on the same ones.
+    let used_nominal_mm = rms(&used
+        .iter()
+        .map(|&i| residual(nominal, &transfers[i]))
+        .collect::<Vec<_>>());
+    let rms_holdout_mm = holdout_rms_mm(nominal, transfers, &used, opts)?;
+    let accepted = rms_holdout_mm <= opts.max_holdout_ratio * used_nominal_mm;
     Ok(Fit {
-        errors,
-        rms_nominal_mm: rms(&nominal_res),
+        errors: if accepted { errors } else { ArmErrors::NONE },
+        fitted: errors,
+        accepted,
+        rms_holdout_mm,
+        rms_nominal_mm,
         rms_fitted_mm: rms(&residuals),
         max_fitted_mm: residuals
             .iter()
@@ -314,6 +355,25 @@ pub fn fit(nominal: &Arm, transfers: &[Transfer], opts: &FitOptions) -> Result<F
 
 mod file;
 pub use file::{ArmCalibrationFile, MAX_LINK_ERROR_MM, MAX_ZERO_OFFSET_DEG, load_arm};
+
+/// The RMS miss of each transfer of `kept` as predicted by a fit of the others of `kept`, mm:
+/// what the fit would do on moves it has not seen.
+fn holdout_rms_mm(
+    nominal: &Arm,
+    transfers: &[Transfer],
+    kept: &[usize],
+    opts: &FitOptions,
+) -> Result<f64, FitError> {
+    let mut sum = 0.0;
+    for &out in kept {
+        let others: Vec<usize> = kept.iter().copied().filter(|&i| i != out).collect();
+        let arm =
+            ArmErrors::from_params(&solve(nominal, transfers, &others, opts)?).apply(nominal)?;
+        let e = residual(&arm, &transfers[out]);
+        sum += e[0] * e[0] + e[1] * e[1];
+    }
+    Ok((sum / kept.len().max(1) as f64).sqrt())
+}
 
 /// Gauss-Newton on the weighted residuals of the transfers `use_` and the prior.
 fn solve(

@@ -179,6 +179,8 @@ impl ArmCalibrator {
                         transfers: self.transfers.len(),
                         rms_nominal_mm: f.rms_nominal_mm,
                         rms_fitted_mm: f.rms_fitted_mm,
+                        rms_holdout_mm: f.rms_holdout_mm,
+                        accepted: f.accepted,
                         elapsed_s,
                     }),
                     Err(e) => out.events.push(LogEvent::Failed {

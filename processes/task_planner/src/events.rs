@@ -130,6 +130,10 @@ pub enum LogEvent {
         rms_nominal_mm: f64,
         /// ... of the fitted arm, mm.
         rms_fitted_mm: f64,
+        /// ... of each transfer by a fit of the others, mm.
+        rms_holdout_mm: f64,
+        /// Whether the fit is used (else the nominal arm: it did not predict better).
+        accepted: bool,
         /// Time the routine took, s.
         elapsed_s: f64,
     },
@@ -240,12 +244,19 @@ impl fmt::Display for LogEvent {
                 transfers,
                 rms_nominal_mm,
                 rms_fitted_mm,
+                rms_holdout_mm,
+                accepted,
                 elapsed_s,
             } => write!(
                 f,
                 "arm calibrated in {elapsed_s:.1} s from {transfers} transfers: blocks landed \
                  {rms_nominal_mm:.2} mm RMS from where the nominal arm says, {rms_fitted_mm:.2} \
-                 mm from the fitted arm's"
+                 mm from the fitted arm's, {rms_holdout_mm:.2} mm from a fit of the others; {}",
+                if *accepted {
+                    "the fit is used"
+                } else {
+                    "the fit is rejected, the nominal arm is used"
+                }
             ),
         }
     }

@@ -21,6 +21,18 @@ pub struct ArmCalibrationFile {
     pub rms_nominal_mm: f64,
     /// ... and of the fitted arm's, mm.
     pub rms_fitted_mm: f64,
+    /// ... and of each transfer by a fit of the others (leave-one-out), mm.
+    #[serde(default)]
+    pub rms_holdout_mm: Option<f64>,
+    /// Whether the fit was kept: a rejected fit (no better than the nominal arm on moves it
+    /// did not see) leaves every offset and error at zero, the nominal arm.
+    #[serde(default = "accepted_default")]
+    pub accepted: bool,
+}
+
+/// Files written before the hold-out check held accepted fits only.
+fn accepted_default() -> bool {
+    true
 }
 
 /// Largest zero offset a calibration file may hold, deg: more is a wrong file, not an arm.
@@ -37,6 +49,8 @@ impl ArmCalibrationFile {
             transfers,
             rms_nominal_mm: fit.rms_nominal_mm,
             rms_fitted_mm: fit.rms_fitted_mm,
+            rms_holdout_mm: Some(fit.rms_holdout_mm),
+            accepted: fit.accepted,
         }
     }
 
@@ -54,7 +68,13 @@ impl ArmCalibrationFile {
         format!(
             "# rexarm arm calibration (task_planner --task calibrate-arm): the arm's joint zero\n\
              # offsets and link-length errors against config/cell.toml's [arm], found from\n\
-             # blocks it placed and the camera saw. Load it with task_planner --arm-calib.\n{body}"
+             # blocks it placed and the camera saw. Load it with task_planner --arm-calib.\n{}{body}",
+            if self.accepted {
+                ""
+            } else {
+                "# The fit was rejected (it predicted the moves it did not see no better than the\n\
+                 # nominal arm): the offsets and errors are zero, the arm is the nominal one.\n"
+            }
         )
     }
 

@@ -156,6 +156,35 @@ fn a_fit_of_the_routine_puts_the_cup_within_a_millimetre_or_two() {
         fit.rms_fitted_mm < 0.6 && fit.rms_nominal_mm > 3.0,
         "{fit:?}"
     );
+    // It predicts the moves it did not see, so it is kept.
+    assert!(fit.accepted && fit.rms_holdout_mm < 1.0, "{fit:?}");
+    assert_eq!(fit.errors, fit.fitted);
+}
+
+#[test]
+fn a_fit_of_the_cameras_own_error_is_rejected_and_the_arm_stays_nominal() {
+    // An exact arm, a camera that sees every block up to 3 mm off, differently at each spot
+    // (a fixed pseudo-random pattern): the fit can shave the in-sample miss by explaining
+    // some of the pattern with the arm, but not predict a move it has not seen.
+    let nominal = Arm::rexarm();
+    let mut transfers = routine(&nominal, &nominal, &spots());
+    for (k, t) in transfers.iter_mut().enumerate() {
+        let k = k as f64;
+        t.after.centre_mm[0] += 3.0 * (12.9898 * k).sin();
+        t.after.centre_mm[1] += 3.0 * (78.233 * k).cos();
+    }
+    let fit = fit(&nominal, &transfers, &FitOptions::default()).unwrap();
+    assert!(!fit.accepted, "{fit:?}");
+    assert!(
+        fit.rms_holdout_mm > FitOptions::default().max_holdout_ratio * fit.rms_nominal_mm,
+        "{fit:?}"
+    );
+    assert_eq!(fit.errors, ArmErrors::NONE);
+    assert_ne!(
+        fit.fitted,
+        ArmErrors::NONE,
+        "the fit found something to reject"
+    );
 }
 
 #[test]

@@ -14,10 +14,16 @@ pub(crate) fn arm_segments(arm: ArmState<'_>, _cal: &Calibration) -> Vec<([f64; 
 
 /// Margin around a link's radius within which a block's top is taken as under the arm, in
 /// blocks: the ray from the camera to the top's centre passes this close to the link's axis.
-const LINK_MARGIN_BLOCKS: f64 = 0.0;
+/// A quarter block: the links are square brackets whose corners stand out of their radius
+/// (a 42 mm bracket's half diagonal is 30 mm), and the joint state is the servos' reading of an
+/// arm that is not its table (zero offsets and link errors put the elbow some millimetres off
+/// its FK, `world::hidden_arm_errors`). Without it a corner of the upper arm, seen off its FK,
+/// was found as a black block in the air (245 mm up, seed 9's hidden arm) and blocked every
+/// route of the arm calibration.
+const LINK_MARGIN_BLOCKS: f64 = 0.25;
 
 /// Whether a block lies under the arm: the ray from the RGB camera to its top's centre passes
-/// within a link's radius (plus a quarter block) of the link's axis (which also catches regions
+/// within a link's radius (plus [`LINK_MARGIN_BLOCKS`]) of the link's axis (which also catches regions
 /// on the arm itself), or its centre lies within the base mask.
 pub(crate) fn masked(
     block: &Block,
@@ -86,6 +92,79 @@ fn segment_distance(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A block top at `p` (world, mm).
+    fn top_at(p: nalgebra::Vector3<f64>) -> Block {
+        Block {
+            color: shared_types::BlockColor::Black,
+            x_mm: p.x,
+            y_mm: p.y,
+            z_mm: p.z,
+            yaw_rad: 0.0,
+            layer: 1,
+            u_px: 0.0,
+            v_px: 0.0,
+            confidence: 1.0,
+            corners_px: [(0.0, 0.0); 4],
+            measured_z_mm: p.z,
+        }
+    }
+
+    #[test]
+    fn a_bracket_corner_seen_off_its_fk_is_under_the_arm_and_a_block_beside_it_is_not() {
+        let cal = Calibration::new(crate::calibration::tests::sample_file()).expect("valid");
+        let arm = kinematics::Arm::rexarm();
+        let q = [0.4, 0.3, -0.6, 0.0, 0.5, 0.0];
+        let links = arm_segments(
+            ArmState {
+                arm: &arm,
+                q_rad: &q,
+            },
+            &cal,
+        );
+        let params = DetectParams::for_block(35.0, 600.0);
+        // The upper arm (shoulder to elbow): its midpoint and a horizontal normal to it.
+        let (a, b) = links
+            .iter()
+            .map(|(a, b)| (nalgebra::Vector3::from(*a), nalgebra::Vector3::from(*b)))
+            .find(|(a, b)| (b - a).norm() > 80.0 && (b.xy() - a.xy()).norm() > 10.0)
+            .expect("a long link off the vertical");
+        let mid = (a + b) / 2.0;
+        let side = (b - a).cross(&nalgebra::Vector3::z()).normalize();
+        // The top beside the link's middle whose ray from the camera passes `d_mm` from the
+        // nearest link's axis (the distance grows with the offset: bisection).
+        let eye = cal.pose().camera_centre_mm();
+        let nearest = |top: &nalgebra::Vector3<f64>| {
+            links
+                .iter()
+                .map(|(p, q)| {
+                    segment_distance(
+                        &eye,
+                        top,
+                        &nalgebra::Vector3::from(*p),
+                        &nalgebra::Vector3::from(*q),
+                    )
+                })
+                .fold(f64::INFINITY, f64::min)
+        };
+        let top_passing = |d_mm: f64| {
+            let (mut lo, mut hi) = (0.0, 200.0);
+            for _ in 0..60 {
+                let k = 0.5 * (lo + hi);
+                if nearest(&(mid + side * k)) < d_mm {
+                    lo = k;
+                } else {
+                    hi = k;
+                }
+            }
+            top_at(mid + side * lo)
+        };
+        // The rendered 42 mm bracket's corner stands 30 mm off the axis; the servos' readings
+        // of an arm off its table put it 4 mm further.
+        assert!(masked(&top_passing(34.0), Some(&links), &cal, &params));
+        // A block standing clear beside the link is still seen.
+        assert!(!masked(&top_passing(45.0), Some(&links), &cal, &params));
+    }
 
     #[test]
     fn segment_distances() {

@@ -389,7 +389,7 @@ pub fn utc_from_unix(secs: u64) -> String {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
 
     pub(crate) fn sample_file() -> CalibrationFile {

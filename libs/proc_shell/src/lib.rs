@@ -1,5 +1,6 @@
 //! What every rexarm process repeats, written once: logging ([`init_logging`]), the cell's
-//! iceoryx2 configuration and node ([`iox`]), and the main-loop heartbeat ([`heartbeat`]).
+//! iceoryx2 configuration and node ([`iox`]), the main-loop heartbeat ([`heartbeat`]), and how a
+//! process ends ([`run_process`], [`Failure`]).
 //!
 //! Every process (`processes/*`) and every test that talks to one creates its iceoryx2 node
 //! through [`node`] or [`node_with_signals`], so all of them load the same configuration
@@ -11,10 +12,12 @@
 #![cfg_attr(test, allow(clippy::unwrap_used, clippy::expect_used))]
 
 mod error;
+mod exit;
 pub mod heartbeat;
 pub mod iox;
 
 pub use error::ShellError;
+pub use exit::{EXIT_INPUT, EXIT_RUNTIME, Failure, run_process};
 pub use heartbeat::{Heartbeat, HeartbeatReader};
 pub use iox::{CONFIG_ENV, ConfigSource, iceoryx2_config, node, node_with_signals};
 

@@ -21,46 +21,13 @@ use shared_types::services::ServiceNames;
 use vision::{Calibration, ColorModel, DetectParams};
 
 pub use cli::{Cli, beside_config};
+use proc_shell::Failure;
 use shell::{CalibrationPlan, ShellError, Stopped};
-
-/// Exit status for bad configuration or input.
-const EXIT_INPUT: u8 = 1;
-/// Exit status for a runtime failure (transport).
-const EXIT_RUNTIME: u8 = 2;
 
 /// Runs the process; returns its exit status (0 clean stop, 1 config or input error, 2 runtime
 /// failure). Logs go to stderr (`RUST_LOG`, default `info`).
 pub fn run(cli: &Cli) -> ExitCode {
-    init_logging();
-    match run_inner(cli) {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(Failure { message, status }) => {
-            tracing::error!("{message}");
-            eprintln!("block_detector: {message}");
-            ExitCode::from(status)
-        }
-    }
-}
-
-struct Failure {
-    message: String,
-    status: u8,
-}
-
-impl Failure {
-    fn input(message: impl ToString) -> Self {
-        Self {
-            message: message.to_string(),
-            status: EXIT_INPUT,
-        }
-    }
-
-    fn runtime(message: impl ToString) -> Self {
-        Self {
-            message: message.to_string(),
-            status: EXIT_RUNTIME,
-        }
-    }
+    proc_shell::run_process("block_detector", || run_inner(cli))
 }
 
 impl From<ShellError> for Failure {
@@ -71,11 +38,6 @@ impl From<ShellError> for Failure {
             Self::runtime(e)
         }
     }
-}
-
-fn init_logging() {
-    // A second initialisation (run called twice in one process) keeps the first subscriber.
-    proc_shell::init_logging();
 }
 
 /// The calibration plan of the command line: `--auto-calibrate`, else `--calib FILE`, else

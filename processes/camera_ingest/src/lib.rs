@@ -33,49 +33,16 @@ use shared_types::services::ServiceNames;
 pub use cli::{Cli, DepthFormatArg, SourceKind};
 pub use files::FilesSource;
 pub use freenect::FreenectSource;
+use proc_shell::Failure;
 pub use source::{Fill, FrameMeta, Pace, Source, SourceError};
 pub use virtual_source::VirtualSource;
 
 use shell::{ShellError, ShellOptions, Stopped};
 
-/// Exit status for bad configuration or input.
-const EXIT_INPUT: u8 = 1;
-/// Exit status for a runtime failure (device, transport).
-const EXIT_RUNTIME: u8 = 2;
-
 /// Runs the process; returns its exit status (0 clean stop, 1 config or input error, 2 runtime
 /// failure). Logs go to stderr (`RUST_LOG`, default `info`).
 pub fn run(cli: &Cli) -> ExitCode {
-    init_logging();
-    match run_inner(cli) {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(Failure { message, status }) => {
-            tracing::error!("{message}");
-            eprintln!("camera_ingest: {message}");
-            ExitCode::from(status)
-        }
-    }
-}
-
-struct Failure {
-    message: String,
-    status: u8,
-}
-
-impl Failure {
-    fn input(message: impl ToString) -> Self {
-        Self {
-            message: message.to_string(),
-            status: EXIT_INPUT,
-        }
-    }
-
-    fn runtime(message: impl ToString) -> Self {
-        Self {
-            message: message.to_string(),
-            status: EXIT_RUNTIME,
-        }
-    }
+    proc_shell::run_process("camera_ingest", || run_inner(cli))
 }
 
 impl From<ShellError> for Failure {
@@ -86,11 +53,6 @@ impl From<ShellError> for Failure {
             Self::runtime(e)
         }
     }
-}
-
-fn init_logging() {
-    // A second initialisation (run called twice in one process) keeps the first subscriber.
-    proc_shell::init_logging();
 }
 
 /// The frames directory: `--files-dir`, else `[camera] files_dir` relative to the config file.

@@ -95,6 +95,22 @@ pub(crate) fn find_contact(
     best
 }
 
+/// How far past its lip the rigid cup may be pressed into a face and still count as on it, mm:
+/// a cup that comes down a few millimetres low (an arm off its table) bears on the block with
+/// its rim until the solver pushes the block aside.
+const ON_FACE_PRESS_MM: f64 = 4.0;
+
+/// Whether the cup is on one of the block's faces, coming down to grip it (or gripping it):
+/// centred over the face, square to it, within the attach distance above it or pressed in by
+/// up to the lip plus [`ON_FACE_PRESS_MM`].
+pub(crate) fn on_face(model: &GripperModel, cup: &Pose, block: &Pose, half_m: f64) -> bool {
+    let pressed = GripperModel {
+        lip_mm: model.lip_mm + ON_FACE_PRESS_MM,
+        ..*model
+    };
+    find_contact(&pressed, cup, block, half_m).is_some()
+}
+
 /// Two unit axes spanning the face with outward normal `n` (a signed unit axis).
 fn face_axes(n: DVec3) -> (DVec3, DVec3) {
     if n.x.abs() > 0.5 {

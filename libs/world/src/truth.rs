@@ -61,6 +61,10 @@ impl BlockTruth {
 pub enum KnockCause {
     /// An arm link, or the block the cup holds, touched it since it came to rest.
     Arm,
+    /// The arm moved it while the cup was on one of its faces, come down to grip it: the
+    /// block being picked, not one the arm disturbed. Counted apart, as a nudge
+    /// ([`EventCounts::nudged`]), not as a knock.
+    Picking,
     /// Another moving block (not held) touches it: a toppling tower, a falling block.
     Block(usize),
     /// Nothing touching was found (should not happen on a settled board).
@@ -158,9 +162,11 @@ pub struct EventCounts {
     pub released: u32,
     /// `Dropped` events (`dropped_blocks`).
     pub dropped: u32,
-    /// `Knocked` events (`knocked_blocks` counts each block once per rest: a block is knocked
-    /// again only after it came to rest again).
+    /// `Knocked` events but the cup's nudges (`knocked_blocks` counts each block once per
+    /// rest: a block is knocked again only after it came to rest again).
     pub knocked: u32,
+    /// `Knocked` events of [`KnockCause::Picking`]: the block being picked moved by the arm.
+    pub nudged: u32,
     /// `Crash` events (`crashes`: one per contact of a pair).
     pub crashes: u32,
 }

@@ -257,6 +257,10 @@ impl World {
             WorldEvent::Grasped { .. } => self.counts.grasped += 1,
             WorldEvent::Released { .. } => self.counts.released += 1,
             WorldEvent::Dropped { .. } => self.counts.dropped += 1,
+            WorldEvent::Knocked {
+                cause: KnockCause::Picking,
+                ..
+            } => self.counts.nudged += 1,
             WorldEvent::Knocked { .. } => self.counts.knocked += 1,
             WorldEvent::Crash { .. } => self.counts.crashes += 1,
         }
@@ -510,8 +514,13 @@ impl World {
             if let Watch::Left(moved_m, turned_rad) =
                 monitor.update(&self.config.monitor, dt_s, &pose, speed, spin)
             {
+                let half = self.config.block_size_mm / 2.0 * M_PER_MM;
                 let cause = if by_arm {
-                    KnockCause::Arm
+                    if grip::on_face(&self.config.gripper, &self.cup, &pose, half) {
+                        KnockCause::Picking
+                    } else {
+                        KnockCause::Arm
+                    }
                 } else {
                     self.moving_neighbour(index)
                         .map_or(KnockCause::Unknown, KnockCause::Block)

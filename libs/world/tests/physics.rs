@@ -142,6 +142,39 @@ fn the_arm_sweeping_through_a_block_knocks_it() {
 }
 
 #[test]
+fn the_cup_coming_down_low_on_a_face_nudges_that_block_and_knocks_nothing() {
+    let blocks = vec![block(BlockColor::Green, 170.0, 0.0, 0, 0.0)];
+    let mut world = world_with(blocks, [0.0; 6]);
+    let above = top_down(&world, [170.0, 0.0, SIZE + 4.0], 0.0, &[0.0; 6]);
+    move_to(&mut world, &above, 1.0, false);
+    assert!(world.settle(1.0).unwrap());
+    // Pressed past the lip into the top face, then dragged along it (an arm off its table
+    // comes down low and askew): the cup's rim tips the block.
+    let pressed = top_down(&world, [170.0, 0.0, SIZE - 4.0], 0.0, &above);
+    let mut events = move_to(&mut world, &pressed, 0.5, false);
+    let dragged = top_down(&world, [178.0, 0.0, SIZE - 4.0], 0.0, &pressed);
+    events.extend(move_to(&mut world, &dragged, 1.0, false));
+    let b = world.block(0).unwrap();
+    assert!(
+        b.tilt_rad > 0.09,
+        "the block was pushed over a little: {b:?}"
+    );
+    assert!(
+        events.iter().any(|e| matches!(
+            e,
+            WorldEvent::Knocked {
+                id: 0,
+                cause: KnockCause::Picking,
+                ..
+            }
+        )),
+        "{events:?}"
+    );
+    assert_eq!(world.counts().knocked, 0, "{events:?}");
+    assert!(world.counts().nudged >= 1);
+}
+
+#[test]
 fn a_block_pushed_off_a_tower_by_the_arm_knocks_the_one_below() {
     let blocks = vec![
         block(BlockColor::Black, 170.0, 0.0, 0, 0.0),

@@ -15,7 +15,7 @@ pub const SUMMARY_FILE: &str = "world_summary.json";
 /// One event as a JSON object: `t_ns` (cell clock), `world_s` (the world's own time), `event`
 /// (`grasped`, `released`, `dropped`, `knocked`, `crash`), `block` (id) and `color` (null for a
 /// crash), and per kind: `offset_mm`, `coverage` (grasped); `reason` (dropped: `peeled`, `slid`,
-/// `struck`); `cause` (`arm`, `block`, `unknown`), `by_block` (the block that did it, or null),
+/// `struck`); `cause` (`arm`, `picking` (a nudge of the block being picked), `block`, `unknown`), `by_block` (the block that did it, or null),
 /// `moved_mm`, `turned_deg` (knocked); `solid`, `with` (`board` or a solid), `depth_mm` (crash).
 pub fn event_json(e: &TimedEvent, world: &World) -> Value {
     let id = e.event.id();
@@ -41,6 +41,7 @@ pub fn event_json(e: &TimedEvent, world: &World) -> Value {
         } => {
             let (cause, by) = match cause {
                 KnockCause::Arm => ("arm", None),
+                KnockCause::Picking => ("picking", None),
                 KnockCause::Block(j) => ("block", Some(j)),
                 KnockCause::Unknown => ("unknown", None),
             };

@@ -9,6 +9,7 @@ use trajectory::{Lookahead, PlanOptions, SpeedLimits};
 
 use crate::ConfigError;
 use crate::arm::{ArmConfig, JointConfig, ServoModel};
+use crate::panel::PanelConfig;
 use crate::ports::PortsFile;
 use crate::rules::{self, JointArray};
 use crate::sections::{
@@ -46,6 +47,9 @@ pub struct CellFile {
     /// Realtime settings of the servo loop.
     #[serde(default)]
     pub realtime: RealtimeConfig,
+    /// The operator panel's web server.
+    #[serde(default)]
+    pub panel: PanelConfig,
 }
 
 impl CellFile {
@@ -254,6 +258,11 @@ impl CellConfig {
     /// `[task]`.
     pub fn task(&self) -> &TaskConfig {
         &self.file.task
+    }
+
+    /// `[panel]`.
+    pub fn panel(&self) -> &PanelConfig {
+        &self.file.panel
     }
 
     /// `[realtime]`.

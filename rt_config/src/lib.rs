@@ -23,6 +23,7 @@ mod arm;
 mod cell;
 mod error;
 pub mod hostile;
+mod panel;
 mod ports;
 pub mod realtime;
 mod rules;
@@ -35,6 +36,7 @@ pub use arm::{
 };
 pub use cell::{CellConfig, CellFile};
 pub use error::{ConfigError, TextLocation};
+pub use panel::PanelConfig;
 pub use ports::PortsFile;
 pub use sections::{
     BLOCK_COLORS, BlocksConfig, BoardConfig, BusConfig, CameraConfig, CameraSource,

@@ -293,7 +293,8 @@ fn sigterm_to_the_supervisor_leaves_nothing() {
     // Let the arm get going: the first plan is sent at the start.
     std::thread::sleep(Duration::from_secs(2));
     let pids = set.all_pids();
-    assert_eq!(pids.len(), 5, "{pids:?}");
+    // The cell, the loop, the camera, the detector, the operator panel and the planner.
+    assert_eq!(pids.len(), 6, "{pids:?}");
     let (services, tokens) = services_of(&ns);
     assert!(
         services.len() >= 8,

@@ -228,6 +228,12 @@ pub fn is_ready_line(text: &str) -> bool {
     })
 }
 
+/// The first `http://` URL in a log line (the operator panel's `ready:` line names its own).
+pub fn url_in(text: &str) -> Option<&str> {
+    let at = text.find("http://")?;
+    text[at..].split_whitespace().next()
+}
+
 /// The last `n` lines of a file (for a failure message).
 pub fn tail(path: &Path, n: usize) -> Vec<String> {
     let Ok(text) = std::fs::read_to_string(path) else {
@@ -290,6 +296,17 @@ mod tests {
         assert!(!is_ready_line("INFO camera: not ready: no frame yet"));
         assert!(!is_ready_line("already:"));
         assert!(!is_ready_line("steady"));
+    }
+
+    #[test]
+    fn the_panels_url_is_found_in_its_ready_line() {
+        assert_eq!(
+            url_in(
+                "2026 INFO operator_panel: ready: operator_panel on http://127.0.0.1:8550/ (loopback)"
+            ),
+            Some("http://127.0.0.1:8550/")
+        );
+        assert_eq!(url_in("ready: x"), None);
     }
 
     #[test]

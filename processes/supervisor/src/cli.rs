@@ -15,16 +15,19 @@ pub const SERVO_LOOP: &str = "servo_loop";
 pub const CAMERA_INGEST: &str = "camera_ingest";
 /// The detector.
 pub const BLOCK_DETECTOR: &str = "block_detector";
+/// The operator's web panel (optional: the set runs on without it).
+pub const OPERATOR_PANEL: &str = "operator_panel";
 /// The planner.
 pub const TASK_PLANNER: &str = "task_planner";
 /// The command that calibrates the virtual cell's camera before the set starts.
 pub const LAB: &str = "rexarm";
 /// Every name, in launch order.
-pub const ALL: [&str; 5] = [
+pub const ALL: [&str; 6] = [
     VIRTUAL_CELL,
     SERVO_LOOP,
     CAMERA_INGEST,
     BLOCK_DETECTOR,
+    OPERATOR_PANEL,
     TASK_PLANNER,
 ];
 
@@ -51,7 +54,7 @@ impl TaskArg {
 }
 
 /// The rexarm supervisor: starts virtual_cell (unless --real), servo_loop, camera_ingest,
-/// block_detector and task_planner in that order, each once the one before has logged `ready:`;
+/// block_detector, operator_panel (unless --no-panel) and task_planner in that order, each once the one before has logged `ready:`;
 /// restarts a process that dies (bounded, with back-off); stops all in reverse order on Ctrl-C,
 /// SIGTERM or the end of the task; exits with the task's result.
 #[derive(Debug, Clone, Parser)]
@@ -109,6 +112,14 @@ pub struct Args {
     /// No planner: keep the set up until Ctrl-C or SIGTERM.
     #[arg(long)]
     pub no_planner: bool,
+    /// Leave the operator panel out of the set.
+    #[arg(long)]
+    pub no_panel: bool,
+    /// Where the operator panel listens (`operator_panel --listen`; default its `[panel]
+    /// listen`, 127.0.0.1:8550; port 0: a free one, named in its `ready:` line). Off loopback it
+    /// needs REXARM_PANEL_TOKEN in the environment, which it inherits.
+    #[arg(long, value_name = "IP:PORT", conflicts_with = "no_panel")]
+    pub panel_listen: Option<std::net::SocketAddr>,
     /// Restarts allowed per process per run.
     #[arg(long, default_value_t = 5)]
     pub max_restarts: u32,
@@ -289,6 +300,17 @@ impl Args {
         };
         detector.extend(arm.iter().cloned());
         push(BLOCK_DETECTOR, Role::Service, detector);
+        if !self.no_panel {
+            let mut panel = base(&[]);
+            if let Some(a) = self.panel_listen {
+                panel.extend(["--listen".to_owned(), a.to_string()]);
+            }
+            if let Some(f) = &calib {
+                panel.extend(["--calib".to_owned(), f.clone()]);
+            }
+            panel.extend(arm.iter().cloned());
+            push(OPERATOR_PANEL, Role::Optional, panel);
+        }
         if !self.no_planner {
             let summary = path_arg(&self.run_dir.join("summary.json"));
             let mut a = base(&["--task", self.task.as_str(), "--summary", &summary]);
@@ -388,9 +410,14 @@ mod tests {
         );
         assert_eq!(
             args(4),
+            "--config c.toml --namespace ns1 --calib R/sim/calibration.toml --arm-calib R/sim/arm_calibration.toml"
+        );
+        assert_eq!(l[4].spec.role, Role::Optional);
+        assert_eq!(
+            args(5),
             "--config c.toml --namespace ns1 --task pick-stack --summary R/summary.json --colors red,green,blue --arm-calib R/sim/arm_calibration.toml"
         );
-        assert_eq!(l[4].spec.role, Role::Task);
+        assert_eq!(l[5].spec.role, Role::Task);
         assert!(l[..4].iter().all(|l| l.spec.role == Role::Service));
     }
 
@@ -400,7 +427,10 @@ mod tests {
         assert!(a.preludes(Path::new("/b")).is_empty());
         let l = a.launches(Path::new("/b")).unwrap();
         let names: Vec<_> = l.iter().map(|l| l.spec.name.as_str()).collect();
-        assert_eq!(names, [SERVO_LOOP, CAMERA_INGEST, BLOCK_DETECTOR]);
+        assert_eq!(
+            names,
+            [SERVO_LOOP, CAMERA_INGEST, BLOCK_DETECTOR, OPERATOR_PANEL]
+        );
         assert!(!l[0].args.contains(&"--ports".to_owned()));
         assert!(!l[1].args.contains(&"--source".to_owned()));
         assert!(
@@ -446,7 +476,7 @@ mod tests {
         let a = parse(&["--calib", "cal.toml", "--arm-calib", "arm.toml"]);
         assert!(a.preludes(Path::new("/b")).is_empty());
         assert!(
-            a.launches(Path::new("/b")).unwrap()[4]
+            a.launches(Path::new("/b")).unwrap()[5]
                 .args
                 .ends_with(&["--arm-calib".to_owned(), "arm.toml".to_owned()])
         );
@@ -457,6 +487,25 @@ mod tests {
                 .ends_with("--calib cal.toml --arm-calib arm.toml")
         );
         assert!(Args::try_parse_from(["supervisor", "--calib", "c", "--auto-calibrate"]).is_err());
+    }
+
+    #[test]
+    fn the_panel_may_be_left_out_or_told_where_to_listen() {
+        let a = parse(&["--no-planner", "--no-panel"]);
+        let l = a.launches(Path::new("/b")).unwrap();
+        assert!(l.iter().all(|l| l.spec.name != OPERATOR_PANEL));
+        let a = parse(&["--no-planner", "--panel-listen", "127.0.0.1:0"]);
+        let l = a.launches(Path::new("/b")).unwrap();
+        let panel = l.iter().find(|l| l.spec.name == OPERATOR_PANEL).unwrap();
+        assert!(
+            panel.args.join(" ").contains("--listen 127.0.0.1:0"),
+            "{:?}",
+            panel.args
+        );
+        assert!(
+            Args::try_parse_from(["supervisor", "--no-panel", "--panel-listen", "127.0.0.1:1"])
+                .is_err()
+        );
     }
 
     #[test]

@@ -15,6 +15,10 @@ pub enum Role {
     Service,
     /// The task planner: its exit with a task result (0 done, 3 failed, 1 bad input) ends the run.
     Task,
+    /// An operator's aid (the operator panel): restarted like a service, but its failure (bad
+    /// input, its address taken, restarts exhausted) leaves it down and the run goes on; the set
+    /// does not wait for it once it is down.
+    Optional,
 }
 
 /// One process of the set, in launch order.
@@ -191,6 +195,13 @@ pub enum Action {
         /// Which stage.
         signal: StopSignal,
     },
+    /// An optional process failed for good: it stays down, the run goes on.
+    LeftDown {
+        /// Which process.
+        proc: usize,
+        /// Its last exit.
+        exit: Exit,
+    },
     /// A process survived SIGKILL for a whole grace period; the stop goes on without it.
     GaveUp {
         /// Which process.
@@ -298,6 +309,14 @@ struct Proc {
     state: State,
     restarts: u32,
     attempts: Vec<Attempt>,
+}
+
+impl Proc {
+    /// Ready, or an optional process left down: the launch goes on past it.
+    fn up_or_left_down(&self) -> bool {
+        matches!(self.state, State::Running { .. })
+            || (self.spec.role == Role::Optional && self.state == State::Down)
+    }
 }
 
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -499,6 +518,10 @@ impl Core {
         }
         p.state = State::Down;
         let role = p.spec.role;
+        if role == Role::Optional && (exit == Exit::Code(1) || p.restarts >= policy_max) {
+            out.push(Action::LeftDown { proc, exit });
+            return;
+        }
         let end = match (role, exit) {
             (Role::Task, Exit::Code(0)) => Some(EndReason::TaskDone),
             (Role::Task, Exit::Code(3)) => Some(EndReason::TaskFailed),
@@ -558,9 +581,7 @@ impl Core {
         // Launch: the first idle process once every one before it is up.
         if self.phase == Phase::Launching {
             if let Some(i) = self.procs.iter().position(|p| p.state == State::Idle)
-                && self.procs[..i]
-                    .iter()
-                    .all(|p| matches!(p.state, State::Running { .. }))
+                && self.procs[..i].iter().all(Proc::up_or_left_down)
             {
                 let p = &mut self.procs[i];
                 p.state = State::Starting { since_ns: now_ns };
@@ -575,11 +596,7 @@ impl Core {
                     restart: 0,
                 });
             }
-            if self
-                .procs
-                .iter()
-                .all(|p| matches!(p.state, State::Running { .. }))
-            {
+            if self.procs.iter().all(Proc::up_or_left_down) {
                 self.phase = Phase::Running;
                 out.push(Action::AllReady);
             }

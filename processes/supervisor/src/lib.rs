@@ -38,7 +38,21 @@ pub fn run(args: &Args) -> Result<u8, Error> {
             .and_then(|p| p.parent().map(PathBuf::from))
             .ok_or_else(|| SetupError::BinDir("no path of the supervisor's own binary".into()))?,
     };
-    let launches = args.launches(&bin_dir)?;
+    let mut launches = args.launches(&bin_dir)?;
+    // The panel is an aid: a build without it runs the set without it.
+    launches.retain(|l| {
+        let missing =
+            l.spec.name == cli::OPERATOR_PANEL && check_binary(&l.spec.name, &l.program).is_err();
+        if missing {
+            tracing::warn!(
+                "no {} binary at {}: the set runs without the operator panel \
+                 (cargo build --release -p operator_panel)",
+                cli::OPERATOR_PANEL,
+                l.program.display()
+            );
+        }
+        !missing
+    });
     let preludes = args.preludes(&bin_dir);
     let programs = launches
         .iter()

@@ -213,6 +213,11 @@ impl Shell {
         let ready = children::is_ready_line(&l.text);
         if ready && current {
             events.push(Event::Ready { proc: l.proc });
+            if s.launch.spec.name == crate::cli::OPERATOR_PANEL
+                && let Some(url) = children::url_in(&l.text)
+            {
+                tracing::info!("operator panel: {url}");
+            }
         }
         let echo = self.verbose
             || s.launch.spec.role == Role::Task
@@ -257,6 +262,11 @@ impl Shell {
                         r.signal(signal);
                     }
                 }
+                Action::LeftDown { proc, exit } => tracing::warn!(
+                    "{} ended with {exit} and stays down (optional: the set goes on without it; \
+                     see its log)",
+                    self.name(proc)
+                ),
                 Action::GaveUp { proc } => tracing::error!(
                     "{} survived SIGKILL for a whole grace period (uninterruptible?); going on",
                     self.name(proc)

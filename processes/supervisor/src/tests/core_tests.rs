@@ -680,3 +680,85 @@ fn a_child_that_never_beats_is_hung_after_the_grace_and_the_watch_can_be_off() {
     off.launch_all();
     assert!(off.at(off.now_ns + 600 * S, &[]).is_empty());
 }
+
+#[test]
+fn an_optional_process_that_fails_for_good_stays_down_and_the_run_goes_on() {
+    let specs = vec![
+        spec("servo_loop", Role::Service),
+        spec("operator_panel", Role::Optional),
+        spec("task_planner", Role::Task),
+    ];
+    let mut core = Core::new(specs, policy());
+    assert_eq!(
+        core.step(0, &[]),
+        [Action::Spawn {
+            proc: 0,
+            restart: 0
+        }]
+    );
+    assert_eq!(
+        core.step(MS, &[Event::Ready { proc: 0 }]),
+        [Action::Spawn {
+            proc: 1,
+            restart: 0
+        }]
+    );
+    // The panel cannot bind its address (exit 2): restarted, like a service.
+    let a = core.step(
+        2 * MS,
+        &[Event::Exited {
+            proc: 1,
+            exit: Exit::Code(2),
+        }],
+    );
+    assert!(
+        matches!(a[0], Action::RestartScheduled { proc: 1, .. }),
+        "{a:?}"
+    );
+    // Then a bad input (exit 1): left down, and the planner starts anyway.
+    let a = core.step(S, &[]);
+    assert!(
+        matches!(
+            a[0],
+            Action::Spawn {
+                proc: 1,
+                restart: 1
+            }
+        ),
+        "{a:?}"
+    );
+    let a = core.step(
+        S + MS,
+        &[Event::Exited {
+            proc: 1,
+            exit: Exit::Code(1),
+        }],
+    );
+    assert_eq!(
+        a,
+        [
+            Action::LeftDown {
+                proc: 1,
+                exit: Exit::Code(1)
+            },
+            Action::Spawn {
+                proc: 2,
+                restart: 0
+            }
+        ]
+    );
+    assert_eq!(
+        core.step(S + 2 * MS, &[Event::Ready { proc: 2 }]),
+        [Action::AllReady]
+    );
+    assert!(!core.alive(1));
+    // The task's end ends the run as before.
+    let a = core.step(
+        2 * S,
+        &[Event::Exited {
+            proc: 2,
+            exit: Exit::Code(0),
+        }],
+    );
+    assert_eq!(a[0], Action::Stopping(EndReason::TaskDone));
+}

@@ -1,0 +1,181 @@
+//! The panel's iceoryx2 ports, created on the bridge thread that uses them (ports are not
+//! `Send`), with the QoS of `shared_types::services`.
+//!
+//! The panel subscribes to everything the cell publishes that an operator reads, and publishes
+//! on `arm/command` (stop and e-stop from anyone; the lease). Plans and pump actions go out only
+//! while the operator has enabled motion: those publishers are opened then and closed after, so
+//! the panel takes no publisher slot of `arm/trajectory` (two: the planner and the CLI) while it
+//! only watches.
+
+use core::fmt::Debug;
+
+use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::prelude::*;
+use shared_types::services::{self, Qos, ServiceNames};
+use shared_types::{
+    ArmCommandV2, ArmStateV1, ArmStatusV2, BlockDetectionsV1, CameraFrameV1, GripperActionV2,
+    ProcessKind, TaskStatusV1, TrajectoryV2,
+};
+
+/// A port could not be opened.
+#[derive(Debug, Clone, thiserror::Error)]
+#[error("{what} on `{service}`: {reason}")]
+pub struct PortError {
+    /// Service, publisher or subscriber.
+    pub what: &'static str,
+    /// The service's full name.
+    pub service: String,
+    /// iceoryx2's reason.
+    pub reason: String,
+}
+
+type Factory<T> =
+    iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, T, ()>;
+
+fn service<T: ZeroCopySend + Debug + 'static>(
+    node: &Node<ipc::Service>,
+    name: &ServiceName,
+    qos: Qos,
+) -> Result<Factory<T>, PortError> {
+    qos.apply(node.service_builder(name).publish_subscribe::<T>())
+        .open_or_create()
+        .map_err(|e| PortError {
+            what: "service",
+            service: name.to_string(),
+            reason: format!("{e:?}"),
+        })
+}
+
+fn subscriber<T: ZeroCopySend + Debug + 'static>(
+    node: &Node<ipc::Service>,
+    name: &ServiceName,
+    qos: Qos,
+    keep_all: bool,
+) -> Result<Subscriber<ipc::Service, T, ()>, PortError> {
+    let s = service::<T>(node, name, qos)?;
+    let b = if keep_all {
+        qos.apply_keep_all_subscriber(s.subscriber_builder())
+    } else {
+        qos.apply_subscriber(s.subscriber_builder())
+    };
+    b.create().map_err(|e| PortError {
+        what: "subscriber",
+        service: name.to_string(),
+        reason: format!("{e:?}"),
+    })
+}
+
+fn publisher<T: ZeroCopySend + Debug + 'static>(
+    node: &Node<ipc::Service>,
+    name: &ServiceName,
+    qos: Qos,
+) -> Result<Publisher<ipc::Service, T, ()>, PortError> {
+    let s = service::<T>(node, name, qos)?;
+    qos.apply_publisher(s.publisher_builder())
+        .create()
+        .map_err(|e| PortError {
+            what: "publisher",
+            service: name.to_string(),
+            reason: format!("{e:?}"),
+        })
+}
+
+/// The ports the panel always has.
+pub struct Ports {
+    /// Every `arm/state` (1 kHz, kept between polls for the lateness figures).
+    pub state: Subscriber<ipc::Service, ArmStateV1, ()>,
+    /// `arm/status`.
+    pub status: Subscriber<ipc::Service, ArmStatusV2, ()>,
+    /// `task/status`.
+    pub task: Subscriber<ipc::Service, TaskStatusV1, ()>,
+    /// `vision/blocks`.
+    pub blocks: Subscriber<ipc::Service, BlockDetectionsV1, ()>,
+    /// `camera/frame`, newest only, borrowed in place.
+    pub frames: Subscriber<ipc::Service, CameraFrameV1, ()>,
+    /// `arm/command`.
+    pub command: Publisher<ipc::Service, ArmCommandV2, ()>,
+    /// The main loop's beat.
+    pub heartbeat: proc_shell::Heartbeat,
+}
+
+impl Debug for Ports {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.debug_struct("Ports").finish_non_exhaustive()
+    }
+}
+
+/// The publishers opened while motion is enabled.
+pub struct MotionPorts {
+    /// `arm/trajectory`.
+    pub trajectory: Publisher<ipc::Service, TrajectoryV2, ()>,
+    /// `gripper/action`.
+    pub gripper: Publisher<ipc::Service, GripperActionV2, ()>,
+}
+
+impl Debug for MotionPorts {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.debug_struct("MotionPorts").finish_non_exhaustive()
+    }
+}
+
+impl Ports {
+    /// Opens every service under `names`.
+    ///
+    /// # Errors
+    ///
+    /// [`PortError`] naming the service.
+    pub fn open(node: &Node<ipc::Service>, names: &ServiceNames) -> Result<Self, PortError> {
+        Ok(Self {
+            state: subscriber(node, names.arm_state(), services::ARM_STATE_QOS, true)?,
+            status: subscriber(node, names.arm_status(), services::ARM_STATUS_QOS, false)?,
+            task: subscriber(node, names.task_status(), services::TASK_STATUS_QOS, false)?,
+            blocks: subscriber(
+                node,
+                names.vision_blocks(),
+                services::VISION_BLOCKS_QOS,
+                false,
+            )?,
+            frames: subscriber(
+                node,
+                names.camera_frame(),
+                services::CAMERA_FRAME_QOS,
+                false,
+            )?,
+            command: publisher(node, names.arm_command(), services::ARM_COMMAND_QOS)?,
+            // The panel is an operator's tool like the CLI; the supervisor matches beats by pid.
+            heartbeat: proc_shell::Heartbeat::open(node, names, ProcessKind::Cli).map_err(|e| {
+                PortError {
+                    what: "heartbeat",
+                    service: names.heartbeat().to_string(),
+                    reason: e.to_string(),
+                }
+            })?,
+        })
+    }
+}
+
+impl MotionPorts {
+    /// Opens the plan and pump publishers.
+    ///
+    /// # Errors
+    ///
+    /// [`PortError`]: e.g. both publisher slots of `arm/trajectory` taken.
+    pub fn open(node: &Node<ipc::Service>, names: &ServiceNames) -> Result<Self, PortError> {
+        Ok(Self {
+            trajectory: publisher(node, names.arm_trajectory(), services::ARM_TRAJECTORY_QOS)?,
+            gripper: publisher(node, names.gripper_action(), services::GRIPPER_ACTION_QOS)?,
+        })
+    }
+}
+
+/// Sends `value` on `port`; `false` when it could not be loaned or sent.
+pub fn send<T: ZeroCopySend + Debug + 'static>(
+    port: &Publisher<ipc::Service, T, ()>,
+    value: T,
+) -> bool {
+    match port.loan_uninit() {
+        Ok(sample) => sample.write_payload(value).send().is_ok(),
+        Err(_) => false,
+    }
+}

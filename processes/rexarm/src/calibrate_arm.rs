@@ -72,13 +72,14 @@ pub fn arm(config: &Path, a: &ArmArgs) -> Result<String, CliError> {
         planner_start_ns: 2_000_000_000,
         detections: DetectionSource::Camera,
     };
-    let (fit, transfers, routine_s) = calibrate_arm(&ctx, a.seed).map_err(|e| {
+    let routine = calibrate_arm(&ctx, a.seed).map_err(|e| {
         anyhow::anyhow!(
             "the arm calibration of the virtual cell (seed {}): {e}",
             a.seed
         )
     })?;
-    let file = ArmCalibrationFile::from_fit(&fit, transfers);
+    let (fit, transfers, routine_s) = (&routine.fit, routine.transfers.len(), routine.routine_s);
+    let file = ArmCalibrationFile::from_fit(fit, transfers);
     file.store(&a.out)
         .map_err(|e| anyhow::anyhow!("writing {e}"))?;
     if a.json {
@@ -89,6 +90,8 @@ pub fn arm(config: &Path, a: &ArmArgs) -> Result<String, CliError> {
             "routine_s": routine_s,
             "rms_nominal_mm": fit.rms_nominal_mm,
             "rms_fitted_mm": fit.rms_fitted_mm,
+            "rms_holdout_mm": fit.rms_holdout_mm,
+            "accepted": fit.accepted,
             "zero_offset_deg": file.zero_offset_deg,
             "link_error_mm": file.link_error_mm,
         })
@@ -98,11 +101,18 @@ pub fn arm(config: &Path, a: &ArmArgs) -> Result<String, CliError> {
     let _ = write!(
         s,
         "virtual arm (seed {}): {transfers} transfers in {routine_s:.0} s of the routine; blocks \
-         landed {:.1} mm RMS from the nominal arm's prediction, {:.1} mm from the fit's\n\
+         landed {:.1} mm RMS from the nominal arm's prediction, {:.1} mm from the fit's, {:.1} mm \
+         from a fit of the others: {}\n\
          zero offsets {:.2?} deg, link errors {:.2?} mm\nwrote {}",
         a.seed,
         fit.rms_nominal_mm,
         fit.rms_fitted_mm,
+        fit.rms_holdout_mm,
+        if fit.accepted {
+            "the fit is kept"
+        } else {
+            "the fit is rejected, the file holds the nominal arm"
+        },
         file.zero_offset_deg,
         file.link_error_mm,
         a.out.display()

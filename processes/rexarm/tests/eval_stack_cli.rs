@@ -36,7 +36,8 @@ fn lockstep_scenes_run_end_to_end_deterministically_on_any_thread_count() {
     let dir = tempfile::tempdir().unwrap();
     let a = dir.path().join("a.json");
     let b = dir.path().join("b.json");
-    // Two short scenes (10 s of simulated time each: the first pick and place happen).
+    // Two short scenes (10 s of simulated time each: the first pick and place happen), on the
+    // default hidden arm: the lab's calibration routine runs first, and is deterministic too.
     let common = [
         "eval",
         "stack",
@@ -87,6 +88,17 @@ fn lockstep_scenes_run_end_to_end_deterministically_on_any_thread_count() {
     }
     assert!(v["realtime_factor"].as_f64().unwrap() > 0.0);
     assert_eq!(v["scenes"], 2);
+    assert_eq!(v["arm"]["exact"], false, "the hidden arm is the default");
+    assert_eq!(v["arm"]["calibrated"], true, "{}", v["arm"]);
+    for key in [
+        "accepted",
+        "rms_holdout_mm",
+        "rms_true_mm",
+        "cup_miss_fitted_mm",
+    ] {
+        assert!(!v["arm"][key].is_null(), "arm lacks {key}: {}", v["arm"]);
+    }
+    assert!(v.get("nudged_blocks").is_some());
     assert_eq!(v["task"], "stack");
     let file: Value = serde_json::from_slice(&file_a).unwrap();
     assert!(

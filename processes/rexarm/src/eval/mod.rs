@@ -7,12 +7,14 @@
 
 pub mod detect;
 pub mod lab;
+mod merge_cmd;
 pub mod parallax;
 pub mod score;
 pub mod stack;
 mod stack_cmd;
 pub mod truth;
 
+pub use merge_cmd::EvalMergeArgs;
 pub use stack_cmd::EvalStackArgs;
 
 use std::fmt::Write as _;
@@ -83,6 +85,9 @@ pub enum EvalCommand {
     /// The whole stack in lockstep on a virtual clock: the virtual cell, the servo loop's core,
     /// the rendered camera and the detector, the task planner; success rate and task times.
     Stack(EvalStackArgs),
+    /// The shards of one `eval stack` run (`--shard K/N --out FILE`, on any machines) merged
+    /// into the run's report: `--out` byte for byte what the run on one machine writes.
+    Merge(EvalMergeArgs),
 }
 
 impl EvalCommand {
@@ -91,6 +96,7 @@ impl EvalCommand {
         match self {
             Self::Detect(a) => a.json,
             Self::Stack(a) => a.json,
+            Self::Merge(a) => a.json,
         }
     }
 }
@@ -117,6 +123,7 @@ pub fn eval(config: &Path, args: &EvalArgs) -> Result<String, CliError> {
     match &args.what {
         EvalCommand::Detect(a) => eval_detect(config, a),
         EvalCommand::Stack(a) => stack_cmd::eval_stack(config, a),
+        EvalCommand::Merge(a) => merge_cmd::eval_merge(a),
     }
 }
 
@@ -172,7 +179,7 @@ fn text_report(r: &detect::DetectEvalReport, seconds: f64) -> String {
         let k = &rig.metrics;
         let _ = writeln!(
             s,
-            "camera {} (rig seed {}): {} scenes, intrinsics from {} views (rms {:.3} px), {} discs, parallax {:+.4} {:+.4} px/raw, precision {:.2} % recall {:.2} % colour {:.2} % layer {:.2} % position {:.2} / {:.2} mm",
+            "camera {} (rig seed {}): {} scenes, intrinsics from {} views (rms {:.3} px), {} discs, parallax {:+.4} {:+.4} px/raw, precision {:.2} % recall {:.2} % colour {:.2} % layer {:.2} % position {:.2} / {:.2} mm (bias {:+.2} {:+.2} mm)",
             rig.rig,
             rig.rig_seed,
             rig.scenes,
@@ -186,7 +193,9 @@ fn text_report(r: &detect::DetectEvalReport, seconds: f64) -> String {
             pct(k.color_accuracy),
             pct(k.layer_accuracy),
             k.position_error_mm.mean,
-            k.position_error_mm.max
+            k.position_error_mm.max,
+            k.position_bias_mm[0],
+            k.position_bias_mm[1]
         );
     }
     let _ = writeln!(

@@ -51,6 +51,8 @@ pub struct Match {
     pub truth: usize,
     /// Horizontal distance between the two centres, mm.
     pub position_error_mm: f64,
+    /// Detection minus truth, x and y, mm.
+    pub offset_xy_mm: [f64; 2],
     /// Yaw difference modulo 90 degrees (a cube looks the same turned a quarter), rad, >= 0.
     pub yaw_error_rad: f64,
     /// Whether the colours agree.
@@ -96,6 +98,7 @@ pub fn match_blocks(
             detection: di,
             truth: ti,
             position_error_mm: dist,
+            offset_xy_mm: [d.xy_mm[0] - t.xy_mm[0], d.xy_mm[1] - t.xy_mm[1]],
             yaw_error_rad: yaw_difference_rad(d.yaw_rad, t.yaw_rad),
             color_right: d.color == t.color,
             layer_right: d.layer == t.layer,
@@ -165,6 +168,7 @@ pub struct Totals {
     pub hidden: usize,
     position_sum_mm: f64,
     position_max_mm: f64,
+    offset_sum_mm: [f64; 2],
     yaw_sum_rad: f64,
     yaw_max_rad: f64,
 }
@@ -182,6 +186,9 @@ pub struct Metrics {
     pub layer_accuracy: f64,
     /// Horizontal position error of matched blocks, mm.
     pub position_error_mm: MeanMax,
+    /// Mean detection minus truth, x and y, mm: the part of the error that is the same for
+    /// every block (a camera pose off), which a planner cannot average away.
+    pub position_bias_mm: [f64; 2],
     /// Yaw error of matched blocks, modulo 90 degrees, rad.
     pub yaw_error_rad: MeanMax,
     /// Frames scored.
@@ -222,6 +229,8 @@ impl Totals {
             self.layer_right += usize::from(m.layer_right);
             self.position_sum_mm += m.position_error_mm;
             self.position_max_mm = self.position_max_mm.max(m.position_error_mm);
+            self.offset_sum_mm[0] += m.offset_xy_mm[0];
+            self.offset_sum_mm[1] += m.offset_xy_mm[1];
             self.yaw_sum_rad += m.yaw_error_rad;
             self.yaw_max_rad = self.yaw_max_rad.max(m.yaw_error_rad);
         }
@@ -238,6 +247,8 @@ impl Totals {
         self.layer_right += o.layer_right;
         self.position_sum_mm += o.position_sum_mm;
         self.position_max_mm = self.position_max_mm.max(o.position_max_mm);
+        self.offset_sum_mm[0] += o.offset_sum_mm[0];
+        self.offset_sum_mm[1] += o.offset_sum_mm[1];
         self.yaw_sum_rad += o.yaw_sum_rad;
         self.yaw_max_rad = self.yaw_max_rad.max(o.yaw_max_rad);
     }
@@ -260,6 +271,7 @@ impl Totals {
                 mean: mean(self.position_sum_mm),
                 max: self.position_max_mm,
             },
+            position_bias_mm: self.offset_sum_mm.map(mean),
             yaw_error_rad: MeanMax {
                 mean: mean(self.yaw_sum_rad),
                 max: self.yaw_max_rad,

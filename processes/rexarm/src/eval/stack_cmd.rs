@@ -3,7 +3,8 @@
 //!
 //! `--out FILE` holds the deterministic report only (the same seed gives a byte-identical
 //! file); the wall-clock figures (`realtime_factor`, `wall_s`, `calibration_wall_s`) are only in
-//! the `--json` output on stdout and in the table.
+//! the `--json` output on stdout and in the table. With `--shard K/N` it holds the shard's file
+//! for `rexarm eval merge` instead ([`super::stack::shard`]).
 
 use std::fmt::Write as _;
 use std::io::{IsTerminal, Write as _};
@@ -11,10 +12,12 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use clap::Args;
+use serde::Serialize;
 
 use super::EvalError;
+use super::stack::shard::ShardFile;
 use super::stack::{
-    DetectionSource, Progress, StackEvalOptions, StackEvalReport, TaskChoice, evaluate_stack,
+    DetectionSource, Progress, Shard, StackEvalOptions, StackEvalReport, TaskChoice, evaluate_stack,
 };
 use crate::{CliError, load_config};
 
@@ -65,14 +68,23 @@ pub struct EvalStackArgs {
     /// Write the deterministic report (JSON, without the wall-clock figures) to this file.
     #[arg(long)]
     pub out: Option<PathBuf>,
-    /// A hidden true arm per run, drawn from the camera's seed (world::hidden_arm_errors: joint
-    /// zeros up to 1.5 deg off, links up to 1 mm), which the lab calibrates first (the
-    /// planner's calibrate-arm routine in a lockstep cell of it). Off, the arm is the config's.
+    /// The world's arm is the config's, exactly. Without it each run has a hidden true arm,
+    /// drawn from the camera's seed (world::hidden_arm_errors: joint zeros up to 1.5 deg off,
+    /// links up to 1 mm), which the lab calibrates first (the planner's calibrate-arm routine in
+    /// a lockstep cell of it; the fit is used only if it passes its hold-out check).
     #[arg(long)]
+    pub exact_arm: bool,
+    /// The hidden arm (the default; kept so older command lines still run).
+    #[arg(long, hide = true, conflicts_with = "exact_arm")]
     pub hidden_arm: bool,
-    /// With --hidden-arm: skip the lab's arm calibration; the planner plans with the nominal arm.
-    #[arg(long, requires = "hidden_arm")]
+    /// Skip the lab's arm calibration of the hidden arm; the planner plans with the nominal arm.
+    #[arg(long, conflicts_with = "exact_arm")]
     pub no_arm_calibration: bool,
+    /// Run only shard K of N of the scenes (scenes K-1, K-1+N, ..., each the whole run's
+    /// scene); `--out` then writes the shard's file, and `rexarm eval merge` of all N files
+    /// gives the whole run's `--out`, byte for byte.
+    #[arg(long, value_name = "K/N")]
+    pub shard: Option<Shard>,
 }
 
 fn input(e: EvalError) -> CliError {
@@ -86,14 +98,22 @@ pub fn eval_stack(config: &Path, a: &EvalStackArgs) -> Result<String, CliError> 
     options.colors.clone_from(&a.colors);
     options.pre_stacked_fraction = a.pre_stacked_fraction;
     options.timeout_s = a.timeout_s;
-    options.exact_arm = !a.hidden_arm;
+    options.exact_arm = a.exact_arm;
     options.calibrate_arm = !a.no_arm_calibration;
     options.trace = a.trace;
     options.planner_start_ms = a.planner_start_ms;
     options.detections = a.detections;
+    options.shard = a.shard.unwrap_or(Shard::WHOLE);
     options.threads = a.threads.unwrap_or_else(|| {
         std::thread::available_parallelism().map_or(1, std::num::NonZeroUsize::get)
     });
+    // A shard's file names the config it ran with (its bytes' digest).
+    let cell_config = match (a.shard, &a.out) {
+        (Some(_), Some(_)) => Some(std::fs::read(config).map_err(|e| {
+            CliError::Input(anyhow::anyhow!("{}: cannot read it: {e}", config.display()))
+        })?),
+        _ => None,
+    };
     let show = !a.json && std::io::stderr().is_terminal();
     let start = Instant::now();
     let mut calibrated_at = None;
@@ -132,7 +152,10 @@ pub fn eval_stack(config: &Path, a: &EvalStackArgs) -> Result<String, CliError> 
     let wall_s = start.elapsed().as_secs_f64();
     let clock = WallClock::new(&report, wall_s, start, calibrated_at);
     if let Some(path) = &a.out {
-        write_out(path, &report)?;
+        match &cell_config {
+            Some(bytes) => write_json(path, &ShardFile::new(&options, bytes, &report), false)?,
+            None => write_json(path, &report, true)?,
+        }
     }
     if a.json {
         let mut value = serde_json::to_value(&report)
@@ -142,16 +165,23 @@ pub fn eval_stack(config: &Path, a: &EvalStackArgs) -> Result<String, CliError> 
             map.insert("wall_s".into(), clock.wall_s.into());
             map.insert("calibration_wall_s".into(), clock.calibration_wall_s.into());
             map.insert("threads".into(), options.threads.into());
+            if let Some(shard) = a.shard {
+                map.insert("shard".into(), serde_json::json!(shard));
+            }
         }
         return serde_json::to_string(&value)
             .map_err(|e| CliError::Input(anyhow::anyhow!("encoding the report: {e}")));
     }
-    Ok(text_report(&report, &clock, options.threads, a.verbose))
+    let text = text_report(&report, Some((&clock, options.threads)), a.verbose);
+    Ok(match a.shard {
+        Some(shard) => format!("shard {shard} of a run of {} scenes\n{text}", a.scenes),
+        None => text,
+    })
 }
 
 /// The wall-clock figures of a run (not deterministic: never in `--out`).
 #[derive(Debug, Clone, Copy)]
-struct WallClock {
+pub(super) struct WallClock {
     /// The whole run, s.
     wall_s: f64,
     /// The camera's calibration, s.
@@ -173,7 +203,7 @@ impl WallClock {
             .min(wall_s);
         let scenes_wall_s = wall_s - calibration_wall_s;
         let realtime_factor = if scenes_wall_s > 0.0 {
-            report.simulated_s / scenes_wall_s
+            report.totals.simulated_s / scenes_wall_s
         } else {
             0.0
         };
@@ -185,9 +215,19 @@ impl WallClock {
     }
 }
 
-fn write_out(path: &Path, report: &StackEvalReport) -> Result<(), CliError> {
-    let text = serde_json::to_string_pretty(report)
-        .map_err(|e| CliError::Input(anyhow::anyhow!("encoding the report: {e}")))?;
+/// Writes `value` as JSON to `path` (`pretty`: indented, as a report is; a shard's file is on
+/// one line).
+pub(super) fn write_json(
+    path: &Path,
+    value: &impl Serialize,
+    pretty: bool,
+) -> Result<(), CliError> {
+    let text = if pretty {
+        serde_json::to_string_pretty(value)
+    } else {
+        serde_json::to_string(value)
+    }
+    .map_err(|e| CliError::Input(anyhow::anyhow!("encoding the report: {e}")))?;
     std::fs::write(path, text + "\n").map_err(|e| {
         input(EvalError::Output {
             path: path.display().to_string(),
@@ -196,7 +236,13 @@ fn write_out(path: &Path, report: &StackEvalReport) -> Result<(), CliError> {
     })
 }
 
-fn text_report(r: &StackEvalReport, clock: &WallClock, threads: usize, verbose: bool) -> String {
+/// The table (and the header lines) of `r`; `clock`: the run's wall clock and threads (none for a
+/// merge of shards).
+pub(super) fn text_report(
+    r: &StackEvalReport,
+    clock: Option<(&WallClock, usize)>,
+    verbose: bool,
+) -> String {
     let mut s = String::new();
     let secs = |v: Option<f64>| v.map_or("-".to_owned(), |x| format!("{x:.1} s"));
     let mm = |v: Option<f64>| v.map_or("-".to_owned(), |x| format!("{x:.1} mm"));
@@ -211,8 +257,8 @@ fn text_report(r: &StackEvalReport, clock: &WallClock, threads: usize, verbose: 
         },
         r.colors.join(" "),
         r.seed,
-        r.scenes,
-        r.pre_stacked_scenes,
+        r.totals.scenes,
+        r.totals.pre_stacked_scenes,
         match r.detections {
             DetectionSource::Camera => "detections from the rendered camera",
             DetectionSource::Truth => "detections from the world's TRUTH (diagnosis)",
@@ -226,15 +272,29 @@ fn text_report(r: &StackEvalReport, clock: &WallClock, threads: usize, verbose: 
         s,
         "arm: {}, {}; the cup misses by up to {:.1} mm with the nominal arm, {:.1} mm with the planner's",
         if a.exact {
-            "exact (no --hidden-arm)"
+            "exact (--exact-arm)"
         } else {
             "hidden error of the cell's seed"
         },
-        match (a.calibrated, a.rms_nominal_mm, a.rms_fitted_mm, a.routine_s) {
-            (true, Some(n), Some(f), Some(t)) => format!(
-                "calibrated by the lab from {} transfers in {t:.0} s (blocks {n:.1} mm RMS off the nominal arm's prediction, {f:.1} mm off the fit's)",
-                a.transfers
+        match (
+            a.calibrated,
+            a.rms_nominal_mm,
+            a.rms_holdout_mm,
+            a.routine_s
+        ) {
+            (true, Some(n), Some(h), Some(t)) => format!(
+                "calibrated by the lab from {} transfers in {t:.0} s (blocks {n:.1} mm RMS off the nominal arm's prediction, {h:.1} mm off a fit of the others{}): {}",
+                a.transfers,
+                a.rms_true_mm
+                    .map(|m| format!(", {m:.1} mm off the hidden arm's"))
+                    .unwrap_or_default(),
+                if a.accepted {
+                    "the fit is used"
+                } else {
+                    "the fit is rejected, the planner keeps the nominal arm"
+                }
             ),
+            _ if a.exact => "nothing to calibrate".to_owned(),
             _ => "not calibrated (--no-arm-calibration)".to_owned(),
         },
         a.cup_miss_nominal_mm,
@@ -291,44 +351,50 @@ fn text_report(r: &StackEvalReport, clock: &WallClock, threads: usize, verbose: 
     let _ = writeln!(
         s,
         "| scenes | successes | median | p90 | over the bound, median / p90 | dropped | knocked \
-         | crashes | overloads | max offset | max tilt | tracking p50/p99/max, mrad | frames \
+         (nudged) | crashes | overloads | max offset | max tilt | tracking p50/p99/max, mrad | frames \
          | simulated | realtime |"
     );
     let _ = writeln!(
         s,
         "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
     );
-    let t = r.tracking_error_rad;
+    let t = r.totals.tracking_error_rad;
     let _ = writeln!(
         s,
-        "| {} | {} ({:.0} %) | {} | {} | {} | {} | {} | {} | {} | {} | {:.1} ° | {} / {} / {} | {} \
-         | {:.0} s | x{:.1} |",
-        r.scenes,
-        r.successes,
-        100.0 * r.successes as f64 / r.scenes.max(1) as f64,
-        secs(r.median_duration_s),
-        secs(r.p90_duration_s),
-        r.bound_ratio.map_or("-".to_owned(), |b| format!(
+        "| {} | {} ({:.0} %) | {} | {} | {} | {} | {} ({}) | {} | {} | {} | {:.1} ° | {} / {} / {} | {} \
+         | {:.0} s | {} |",
+        r.totals.scenes,
+        r.totals.successes,
+        100.0 * r.totals.successes as f64 / r.totals.scenes.max(1) as f64,
+        secs(r.totals.median_duration_s),
+        secs(r.totals.p90_duration_s),
+        r.totals.bound_ratio.map_or("-".to_owned(), |b| format!(
             "x{:.2} / x{:.2}",
             b.median, b.p90
         )),
-        r.dropped_blocks,
-        r.knocked_blocks,
-        r.crashes,
-        r.overloads,
-        mm(r.max_misalignment_mm),
-        r.max_tilt_deg,
+        r.totals.dropped_blocks,
+        r.totals.knocked_blocks,
+        r.totals.nudged_blocks,
+        r.totals.crashes,
+        r.totals.overloads,
+        mm(r.totals.max_misalignment_mm),
+        r.totals.max_tilt_deg,
         mrad(t.p50),
         mrad(t.p99),
         mrad(t.max),
-        r.frames_rendered,
-        r.simulated_s,
-        clock.realtime_factor
+        r.totals.frames_rendered,
+        r.totals.simulated_s,
+        clock.map_or("-".to_owned(), |(c, _)| format!(
+            "x{:.1}",
+            c.realtime_factor
+        ))
     );
-    let _ = write!(
-        s,
-        "took {:.1} s on {threads} threads (calibration {:.1} s)",
-        clock.wall_s, clock.calibration_wall_s
-    );
+    if let Some((clock, threads)) = clock {
+        let _ = write!(
+            s,
+            "took {:.1} s on {threads} threads (calibration {:.1} s)",
+            clock.wall_s, clock.calibration_wall_s
+        );
+    }
     s
 }

@@ -2,9 +2,9 @@
 //! calibration routine (`task_planner --task calibrate-arm`) run in a lockstep cell of the same
 //! hidden arm and camera, on a scene of its own, before the scenes.
 
-use kinematics::calibration::{Fit, cup_misses};
+use kinematics::calibration::{Fit, Transfer, cup_misses};
 use kinematics::{Arm, JOINTS};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use task_planner::{ArmCalibrator, Job};
 
 use super::run::{RunContext, SceneSpec, run_job};
@@ -16,28 +16,37 @@ const CALIBRATION_SCENE_SEED: u64 = 0x4341_4c5f_5343_454e;
 pub const ROUTINE_TIMEOUT_NS: u64 = 600_000_000_000;
 
 /// The hidden arm, and what the calibration made of it.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ArmReport {
     /// The world's arm is the config's (no `--hidden-arm`).
     pub exact: bool,
-    /// The planner used a calibration of it (else the nominal arm).
+    /// The lab ran the arm calibration routine.
     pub calibrated: bool,
+    /// The routine's fit passed its hold-out check and the planner used it (else the nominal
+    /// arm).
+    pub accepted: bool,
     /// Transfers the calibration fitted.
     pub transfers: usize,
     /// RMS miss of the nominal arm's prediction over them, mm.
     pub rms_nominal_mm: Option<f64>,
     /// ... of the calibrated arm's, mm.
     pub rms_fitted_mm: Option<f64>,
+    /// ... of each transfer by a fit of the others (leave-one-out), mm.
+    pub rms_holdout_mm: Option<f64>,
+    /// ... of the hidden arm's, mm: what the camera's own error leaves (scoring only).
+    pub rms_true_mm: Option<f64>,
     /// The routine's duration, simulated s.
     pub routine_s: Option<f64>,
     /// Scored against the hidden arm: the worst miss of the cup, mm, over top-down grasps on
     /// the board and up the stack, planned with the nominal arm ...
     pub cup_miss_nominal_mm: f64,
-    /// ... and with the planner's arm (the calibrated one, or the nominal).
+    /// ... and with the planner's arm (the calibrated one, or the nominal) ...
     pub cup_miss_planner_mm: f64,
+    /// ... and with the fit's, accepted or not.
+    pub cup_miss_fitted_mm: Option<f64>,
     /// The hidden zero offsets, deg (scoring only: nothing under test reads them) ...
     pub hidden_zero_deg: [f64; JOINTS],
-    /// ... and the calibration's, deg.
+    /// ... and the calibration's (accepted or not), deg.
     pub fitted_zero_deg: Option<[f64; JOINTS]>,
     /// The hidden link errors (l01, l2, l34, d56, a6), mm ...
     pub hidden_link_mm: [f64; 5],
@@ -60,13 +69,23 @@ pub fn cup_miss_mm(model: &Arm, true_arm: &Arm, block_mm: f64) -> f64 {
         .fold(0.0, f64::max)
 }
 
-/// Runs the calibration routine in a lockstep cell of `ctx` (its hidden arm and camera); the
-/// fit and the routine's duration, s.
+/// What the calibration routine did.
+#[derive(Debug, Clone)]
+pub struct Routine {
+    /// The fit.
+    pub fit: Fit,
+    /// The transfers it fitted.
+    pub transfers: Vec<Transfer>,
+    /// The routine's duration, simulated s.
+    pub routine_s: f64,
+}
+
+/// Runs the calibration routine in a lockstep cell of `ctx` (its hidden arm and camera).
 ///
 /// # Errors
 ///
 /// [`EvalError`] when the routine or the fit failed.
-pub fn calibrate_arm(ctx: &RunContext<'_>, cell_seed: u64) -> Result<(Fit, usize, f64), EvalError> {
+pub fn calibrate_arm(ctx: &RunContext<'_>, cell_seed: u64) -> Result<Routine, EvalError> {
     let routine = ArmCalibrator::new(ctx.planner.clone(), 1).map_err(EvalError::Cell)?;
     let ctx = RunContext {
         timeout_ns: ROUTINE_TIMEOUT_NS,
@@ -85,7 +104,11 @@ pub fn calibrate_arm(ctx: &RunContext<'_>, cell_seed: u64) -> Result<(Fit, usize
         ));
     };
     match routine.result() {
-        Some(Ok(fit)) => Ok((fit.clone(), routine.transfers().len(), outcome.duration_s)),
+        Some(Ok(fit)) => Ok(Routine {
+            fit: fit.clone(),
+            transfers: routine.transfers(),
+            routine_s: outcome.duration_s,
+        }),
         Some(Err(why)) => Err(EvalError::Cell(format!("arm calibration: {why}"))),
         None => Err(EvalError::Cell(format!(
             "arm calibration did not finish: {} ({})",

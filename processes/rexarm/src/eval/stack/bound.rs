@@ -2,7 +2,7 @@
 //! is: `bound_s` and `bound_ratio` per scene, `bound_ratio` {median, p90} over the successes.
 
 use kinematics::JOINTS;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use task_planner::bound::{BoundError, TaskBound, task_bound};
 use task_planner::scene::Seen;
 use task_planner::{PlannerConfig, Task};
@@ -37,7 +37,7 @@ pub fn scene_bound(
 }
 
 /// The planner's task time over the bound, over the scenes that succeeded.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct BoundRatio {
     /// Median.
     pub median: f64,

@@ -16,6 +16,7 @@ use rand_chacha::ChaCha8Rng;
 
 use block_detector::core::{BlockFinder, joints_of};
 use render::{Lighting, Renderer};
+use serde::{Deserialize, Serialize};
 use shared_types::{ArmStateV1, BlockDetectionsV1, CameraFrameV1, FrameSource};
 use virtual_cell::CellSnapshot;
 use virtual_cell::camera::CameraCore;
@@ -39,7 +40,7 @@ pub struct CameraCounters {
 }
 
 /// Where the detections come from.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum DetectionSource {
     /// Rendered frames of the hidden camera through `block_detector`'s core (the real path).

@@ -17,6 +17,8 @@ pub mod cell;
 pub mod gripper;
 pub mod run;
 pub mod score;
+pub mod shard;
+pub mod summary;
 pub mod tracking;
 
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -26,7 +28,7 @@ use rand::Rng;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use render::{CellGeometry, Renderer, Rig};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use shared_types::BlockColor;
 use task_planner::{PlannerConfig, Task, Tuning};
 
@@ -35,6 +37,8 @@ use super::lab::{Buffers, LabPlan, calibrate_camera};
 use arm::{ArmReport, calibrate_arm, cup_miss_mm};
 pub use camera::DetectionSource;
 pub use run::{RunContext, SceneOutcome, SceneSpec, run_scene};
+pub use shard::Shard;
+pub use summary::SceneTotals;
 pub use tracking::{TrackingHistogram, TrackingSummary};
 
 /// Mixed into the run's seed for the hidden camera's rig and the lab's draws.
@@ -43,7 +47,7 @@ const RIG_SEED: u64 = 0x5249_4753_4545_4421;
 const MIX_SEED: u64 = 0x4d49_5853_4545_4421;
 
 /// Which task the planner runs.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum TaskChoice {
     /// Every colour in one stack, in order.
@@ -54,8 +58,9 @@ pub enum TaskChoice {
     PickStack,
 }
 
-/// What to evaluate.
-#[derive(Debug, Clone, PartialEq)]
+/// What to evaluate. In JSON (a shard's `run`) without `threads`, `lab` and `shard`, which do
+/// not shape the scenes.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct StackEvalOptions {
     /// Scenes to run.
     pub scenes: usize,
@@ -71,8 +76,10 @@ pub struct StackEvalOptions {
     /// Simulated seconds after which a scene fails.
     pub timeout_s: f64,
     /// Threads to run scenes on (the result does not depend on it).
+    #[serde(skip, default = "one_thread")]
     pub threads: usize,
     /// The lab's calibration of the camera.
+    #[serde(skip)]
     pub lab: LabPlan,
     /// Keep each scene's trace (planner log, world events) in its outcome.
     pub trace: bool,
@@ -84,6 +91,14 @@ pub struct StackEvalOptions {
     pub exact_arm: bool,
     /// Run the arm calibration routine first and plan with the arm it finds.
     pub calibrate_arm: bool,
+    /// Which of the scenes to run ([`Shard::WHOLE`]: all): shard `K/N` runs scenes `K-1`,
+    /// `K-1+N`, ..., each the same scene (seed, pre-stacking) as in the whole run.
+    #[serde(skip)]
+    pub shard: Shard,
+}
+
+fn one_thread() -> usize {
+    1
 }
 
 impl StackEvalOptions {
@@ -104,6 +119,7 @@ impl StackEvalOptions {
             detections: DetectionSource::Camera,
             exact_arm: true,
             calibrate_arm: true,
+            shard: Shard::WHOLE,
         }
     }
 
@@ -146,6 +162,9 @@ impl StackEvalOptions {
         }
         if self.threads == 0 || self.threads > 256 {
             return bad("--threads", self.threads.to_string(), "must be 1 ..= 256");
+        }
+        if let Some(reason) = self.shard.misfit(self.scenes) {
+            return bad("--shard", self.shard.to_string(), reason);
         }
         if !self.colors.is_empty() && self.task != TaskChoice::PickStack {
             return bad(
@@ -219,6 +238,13 @@ impl StackEvalOptions {
             })
             .collect()
     }
+
+    /// The scenes of [`Self::shard`], in order (all of [`Self::scene_specs`] for the whole run).
+    pub fn shard_specs(&self) -> Vec<SceneSpec> {
+        let mut specs = self.scene_specs();
+        specs.retain(|s| self.shard.holds(s.index));
+        specs
+    }
 }
 
 /// Where the run is (for a progress bar).
@@ -239,7 +265,7 @@ pub enum Progress {
 }
 
 /// How the lab calibrated the camera.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct CameraReport {
     /// Seed of the hidden rig (`render::Rig::sampled` of `[camera]`).
     pub rig_seed: u64,
@@ -254,8 +280,8 @@ pub struct CameraReport {
 }
 
 /// The deterministic result of a run (the same seed gives the same report, whatever the
-/// number of threads).
-#[derive(Debug, Clone, PartialEq, Serialize)]
+/// number of threads, or the shards it ran in).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct StackEvalReport {
     /// The task.
     pub task: TaskChoice,
@@ -263,39 +289,10 @@ pub struct StackEvalReport {
     pub colors: Vec<String>,
     /// The run's seed.
     pub seed: u64,
-    /// Scenes run.
-    pub scenes: usize,
-    /// Scenes that succeeded.
-    pub successes: usize,
-    /// Median duration of the successful scenes, s (`null` if none).
-    pub median_duration_s: Option<f64>,
-    /// 90th percentile (nearest rank) of the successful scenes' durations, s.
-    pub p90_duration_s: Option<f64>,
-    /// Blocks dropped, over all scenes.
-    pub dropped_blocks: u32,
-    /// Blocks knocked, over all scenes.
-    pub knocked_blocks: u32,
-    /// Crashes of the arm into the board, the base or itself, over all scenes.
-    pub crashes: u32,
-    /// Overload alarms of the servos, over all scenes.
-    pub overloads: u32,
-    /// The largest offset between neighbours of any scene's final stack, mm (`null` for the
-    /// line).
-    pub max_misalignment_mm: Option<f64>,
-    /// The largest tilt from upright of a block of any scene's final stack (line: of the
-    /// line's blocks), deg.
-    pub max_tilt_deg: f64,
-    /// The servos' tracking error over every scene's cycles while following a plan, rad.
-    pub tracking_error_rad: TrackingSummary,
-    /// The planner's task time over the scene's lower bound (`bound_s`), median and p90 over
-    /// the scenes that succeeded.
-    pub bound_ratio: Option<bound::BoundRatio>,
-    /// Scenes that started pre-stacked.
-    pub pre_stacked_scenes: usize,
-    /// Simulated time, over all scenes, s.
-    pub simulated_s: f64,
-    /// Frames rendered, over all scenes.
-    pub frames_rendered: u64,
+    /// The figures over the scenes, computed from `per_scene` ([`SceneTotals::of`]); in the
+    /// JSON between `seed` and `timeout_s`.
+    #[serde(flatten)]
+    pub totals: SceneTotals,
     /// Simulated seconds after which a scene fails.
     pub timeout_s: f64,
     /// When the planner started after the cell, ms.
@@ -364,81 +361,65 @@ pub fn evaluate_stack(
     let mut arm = ArmReport {
         exact: options.exact_arm,
         calibrated: false,
+        accepted: false,
         transfers: 0,
         rms_nominal_mm: None,
         rms_fitted_mm: None,
+        rms_holdout_mm: None,
+        rms_true_mm: None,
         routine_s: None,
         cup_miss_nominal_mm: cup_miss_mm(&planner.arm, &true_arm, planner.block_size_mm),
         cup_miss_planner_mm: 0.0,
+        cup_miss_fitted_mm: None,
         hidden_zero_deg: hidden.zero_rad.map(f64::to_degrees),
         fitted_zero_deg: None,
         hidden_link_mm: hidden.link_mm,
         fitted_link_mm: None,
     };
     if options.calibrate_arm && !options.exact_arm {
-        let (fit, transfers, routine_s) = calibrate_arm(&ctx, rig_seed)?;
+        let routine = calibrate_arm(&ctx, rig_seed)?;
+        let fit = &routine.fit;
         calibrated_planner = planner
             .clone()
             .with_arm_errors(&fit.errors)
             .map_err(EvalError::Cell)?;
         ctx.planner = &calibrated_planner;
         arm.calibrated = true;
-        arm.transfers = transfers;
+        arm.accepted = fit.accepted;
+        arm.rms_holdout_mm = Some(fit.rms_holdout_mm);
+        arm.transfers = routine.transfers.len();
         arm.rms_nominal_mm = Some(fit.rms_nominal_mm);
         arm.rms_fitted_mm = Some(fit.rms_fitted_mm);
-        arm.routine_s = Some(routine_s);
-        arm.fitted_zero_deg = Some(fit.errors.zero_rad.map(f64::to_degrees));
-        arm.fitted_link_mm = Some(fit.errors.link_mm);
+        arm.rms_true_mm = Some(kinematics::calibration::rms_miss_mm(
+            &true_arm,
+            &routine.transfers,
+        ));
+        arm.routine_s = Some(routine.routine_s);
+        arm.fitted_zero_deg = Some(fit.fitted.zero_rad.map(f64::to_degrees));
+        arm.fitted_link_mm = Some(fit.fitted.link_mm);
+        let fitted_arm = fit
+            .fitted
+            .apply(&planner.arm)
+            .map_err(|e| EvalError::Cell(format!("the arm calibration's fit: {e}")))?;
+        arm.cup_miss_fitted_mm = Some(cup_miss_mm(&fitted_arm, &true_arm, planner.block_size_mm));
     }
     arm.cup_miss_planner_mm = cup_miss_mm(&ctx.planner.arm, &true_arm, planner.block_size_mm);
-    let specs = options.scene_specs();
+    let specs = options.shard_specs();
     progress(Progress::Scenes {
         done: 0,
         total: specs.len(),
         successes: 0,
     });
     let outcomes = run_all(&ctx, &specs, options.threads, progress)?;
-    let mut durations: Vec<f64> = outcomes
-        .iter()
-        .filter(|o| o.success)
-        .map(|o| o.duration_s)
-        .collect();
-    durations.sort_by(f64::total_cmp);
-    let mut tracking = TrackingHistogram::default();
-    for o in &outcomes {
-        tracking.merge(&o.tracking);
-    }
     let frame_ms = 1e3 / f64::from(cell.camera().rate_hz.max(1));
-    Ok(StackEvalReport {
+    let report = StackEvalReport {
         task: options.task,
         colors: run::target_colors(&ctx)
             .iter()
             .map(|c| c.name().to_owned())
             .collect(),
         seed: options.seed,
-        scenes: outcomes.len(),
-        successes: durations.len(),
-        median_duration_s: score::quantile(&durations, 0.5),
-        p90_duration_s: score::quantile(&durations, 0.9),
-        dropped_blocks: outcomes.iter().map(|o| o.dropped).sum(),
-        knocked_blocks: outcomes.iter().map(|o| o.knocked).sum(),
-        crashes: outcomes.iter().map(|o| o.crashes).sum(),
-        overloads: outcomes.iter().map(|o| o.overloads).sum(),
-        max_misalignment_mm: outcomes
-            .iter()
-            .filter_map(|o| o.max_misalignment_mm)
-            .reduce(f64::max),
-        max_tilt_deg: outcomes.iter().map(|o| o.max_tilt_deg).fold(0.0, f64::max),
-        tracking_error_rad: tracking.summary(),
-        bound_ratio: bound::summarise(
-            &outcomes
-                .iter()
-                .filter_map(|o| o.bound_ratio)
-                .collect::<Vec<_>>(),
-        ),
-        pre_stacked_scenes: specs.iter().filter(|s| s.pre_stacked).count(),
-        simulated_s: outcomes.iter().map(|o| o.simulated_s).sum(),
-        frames_rendered: outcomes.iter().map(|o| o.frames).sum(),
+        totals: SceneTotals::default(),
         timeout_s: options.timeout_s,
         planner_start_ms: options.planner_start_ms,
         detections: options.detections,
@@ -451,8 +432,9 @@ pub fn evaluate_stack(
             training_blocks: lab.training_blocks,
         },
         arm,
-        per_scene: outcomes,
-    })
+        per_scene: Vec::new(),
+    };
+    Ok(report.with_scenes(outcomes))
 }
 
 /// Runs every scene on `threads` threads (each takes the next scene not yet taken); the

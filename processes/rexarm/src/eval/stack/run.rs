@@ -6,11 +6,11 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use render::{CellGeometry, Renderer, Rig, random_lighting};
 use rt_config::CellConfig;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use shared_types::{BlockColor, Commander, DEFAULT_LEASE_MS, TaskStep, TrajectoryV2};
 use task_planner::{Inputs, Job, LogEvent, Planner, PlannerConfig, Task};
 use virtual_cell::physics::TimedEvent;
-use world::{EventCounts, Scene, SceneOptions, WorldConfig, WorldEvent};
+use world::{EventCounts, KnockCause, Scene, SceneOptions, WorldConfig, WorldEvent};
 
 use super::camera::{CameraParts, CameraPath, DetectionSource};
 use super::cell::LockstepCell;
@@ -74,7 +74,7 @@ pub struct SceneSpec {
 }
 
 /// What happened in one scene.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct SceneOutcome {
     /// Index in the run.
     pub index: usize,
@@ -101,6 +101,8 @@ pub struct SceneOutcome {
     pub dropped: u32,
     /// Blocks at rest knocked.
     pub knocked: u32,
+    /// Blocks moved by the arm while the cup came down on them to grip them (not knocks).
+    pub nudged: u32,
     /// Crashes of the arm into the board, the base or itself (each contact once).
     pub crashes: u32,
     /// Overload alarms of the servos (status bit 5: stalled at full duty for a second).
@@ -143,7 +145,7 @@ pub struct SceneOutcome {
     /// Simulated time the scene ran (the planner's time plus the aftermath), s.
     pub simulated_s: f64,
     /// With tracing: the planner's log lines and the world's events, with the simulated time.
-    #[serde(skip_serializing_if = "Vec::is_empty")]
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub trace: Vec<String>,
 }
 
@@ -171,8 +173,13 @@ pub fn run_job(
     mut planner: Job,
 ) -> Result<(SceneOutcome, Job), EvalError> {
     let scene = world_scene(ctx.cell, spec)?;
+    // The bound is the nominal arm's (`rexarm bound stack`'s), whatever arm the planner uses.
     let bound_s = matches!(planner, Job::Task(_))
-        .then(|| super::bound::scene_bound(ctx.planner, ctx.task, &scene).ok())
+        .then(|| {
+            let mut nominal = ctx.planner.clone();
+            nominal.arm = ctx.cell.arm().clone();
+            super::bound::scene_bound(&nominal, ctx.task, &scene).ok()
+        })
         .flatten()
         .map(|b| b.total_s);
     let mut cell = LockstepCell::new(ctx.cell, &scene, T0_NS, (ctx.true_arm, &ctx.planner.arm))?;
@@ -371,6 +378,7 @@ pub fn run_job(
         stack: check.stack.iter().map(|c| c.name().to_owned()).collect(),
         dropped: counts.dropped,
         knocked: counts.knocked,
+        nudged: counts.nudged,
         crashes: counts.crashes,
         overloads: cell.overloads(),
         max_misalignment_mm: check.max_misalignment_mm,
@@ -456,7 +464,10 @@ pub fn target_colors(ctx: &RunContext<'_>) -> Vec<BlockColor> {
 /// The first drop or knock, in words.
 fn first_mishap<'e>(mut events: impl Iterator<Item = &'e WorldEvent>) -> String {
     events
-        .find(|e| matches!(e, WorldEvent::Dropped { .. } | WorldEvent::Knocked { .. }))
+        .find(|e| {
+            matches!(e, WorldEvent::Dropped { .. })
+                || matches!(e, WorldEvent::Knocked { cause, .. } if *cause != KnockCause::Picking)
+        })
         .map_or_else(String::new, |e| match *e {
             WorldEvent::Dropped {
                 time_s, id, reason, ..

@@ -61,6 +61,7 @@ fn outcome(spec: &SceneSpec) -> SceneOutcome {
         "stack": ["red", "blue"],
         "dropped": spec.index % 2,
         "knocked": 1,
+        "nudged": spec.index % 2,
         "crashes": 0,
         "overloads": 0,
         "max_misalignment_mm": 0.1 * i,

@@ -242,17 +242,15 @@ pub fn cup_misses<'a>(
 /// RMS distance, across the board, between where each block of `transfers` was seen after its
 /// move and where `arm` says it went, mm (0 for none).
 pub fn rms_miss_mm(arm: &Arm, transfers: &[Transfer]) -> f64 {
-    if transfers.is_empty() {
-        return 0.0;
-    }
-    let sum: f64 = transfers
-        .iter()
-        .map(|t| {
-            let e = residual(arm, t);
-            e[0] * e[0] + e[1] * e[1]
-        })
-        .sum();
-    (sum / transfers.len() as f64).sqrt()
+    rms_xy_mm(transfers.iter().map(|t| residual(arm, t)))
+}
+
+/// RMS of the x, y part of residuals (x, y, yaw), mm (0 for none).
+fn rms_xy_mm(residuals: impl IntoIterator<Item = [f64; 3]>) -> f64 {
+    let (sum, n) = residuals.into_iter().fold((0.0, 0usize), |(s, n), e| {
+        (s + e[0] * e[0] + e[1] * e[1], n + 1)
+    });
+    if n == 0 { 0.0 } else { (sum / n as f64).sqrt() }
 }
 
 /// A yaw difference folded onto a quarter turn's symmetry: -pi/4..pi/4.
@@ -327,15 +325,9 @@ pub fn fit(nominal: &Arm, transfers: &[Transfer], opts: &FitOptions) -> Result<F
     let errors = ArmErrors::from_params(&p);
     let fitted = errors.apply(nominal)?;
     let residuals: Vec<[f64; 3]> = transfers.iter().map(|t| residual(&fitted, t)).collect();
-    let rms = |res: &[[f64; 3]]| {
-        (res.iter().map(|e| e[0] * e[0] + e[1] * e[1]).sum::<f64>() / res.len() as f64).sqrt()
-    };
     let rms_nominal_mm = rms_miss_mm(nominal, transfers);
     // Judged on the transfers the fit used, against the nominal arm on the same ones.
-    let used_nominal_mm = rms(&used
-        .iter()
-        .map(|&i| residual(nominal, &transfers[i]))
-        .collect::<Vec<_>>());
+    let used_nominal_mm = rms_xy_mm(used.iter().map(|&i| residual(nominal, &transfers[i])));
     let rms_holdout_mm = holdout_rms_mm(nominal, transfers, &used, opts)?;
     let accepted = rms_holdout_mm <= opts.max_holdout_ratio * used_nominal_mm;
     Ok(Fit {
@@ -344,7 +336,7 @@ pub fn fit(nominal: &Arm, transfers: &[Transfer], opts: &FitOptions) -> Result<F
         accepted,
         rms_holdout_mm,
         rms_nominal_mm,
-        rms_fitted_mm: rms(&residuals),
+        rms_fitted_mm: rms_xy_mm(residuals.iter().copied()),
         max_fitted_mm: residuals
             .iter()
             .map(|e| e[0].hypot(e[1]))
@@ -364,15 +356,14 @@ fn holdout_rms_mm(
     kept: &[usize],
     opts: &FitOptions,
 ) -> Result<f64, FitError> {
-    let mut sum = 0.0;
+    let mut misses = Vec::with_capacity(kept.len());
     for &out in kept {
         let others: Vec<usize> = kept.iter().copied().filter(|&i| i != out).collect();
         let arm =
             ArmErrors::from_params(&solve(nominal, transfers, &others, opts)?).apply(nominal)?;
-        let e = residual(&arm, &transfers[out]);
-        sum += e[0] * e[0] + e[1] * e[1];
+        misses.push(residual(&arm, &transfers[out]));
     }
-    Ok((sum / kept.len().max(1) as f64).sqrt())
+    Ok(rms_xy_mm(misses))
 }
 
 /// Gauss-Newton on the weighted residuals of the transfers `use_` and the prior.

@@ -217,6 +217,19 @@ pub fn node_with_signals(
         .map_err(|reason| ShellError::Node { reason })
 }
 
+/// Sends `value` on `port` without blocking or allocating; `false` when no sample could be
+/// loaned or the send failed (the caller decides whether that matters: the servo loop counts it,
+/// the panel answers 503).
+pub fn publish<T: core::fmt::Debug + iceoryx2::prelude::ZeroCopySend + 'static>(
+    port: &iceoryx2::port::publisher::Publisher<ipc::Service, T, ()>,
+    value: T,
+) -> bool {
+    match port.loan_uninit() {
+        Ok(sample) => sample.write_payload(value).send().is_ok(),
+        Err(_) => false,
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -19,7 +19,7 @@ pub mod iox;
 pub use error::ShellError;
 pub use exit::{EXIT_INPUT, EXIT_RUNTIME, Failure, run_process};
 pub use heartbeat::{Heartbeat, HeartbeatReader};
-pub use iox::{CONFIG_ENV, ConfigSource, iceoryx2_config, node, node_with_signals};
+pub use iox::{CONFIG_ENV, ConfigSource, iceoryx2_config, node, node_with_signals, publish};
 
 /// Logs to stderr with `tracing`, filtered by `RUST_LOG` (default `info`), in colour on a
 /// terminal only; iceoryx2's own logger reports warnings and errors (its level from

@@ -30,7 +30,9 @@ use crate::core::telemetry::{
     LatenessWindow, PanelView, Telemetry, Throttle, arm_view, block_views, status_view, task_view,
 };
 use crate::encoder::RawFrame;
-use crate::ports::{MotionPorts, PortError, Ports, send};
+use proc_shell::publish;
+
+use crate::ports::{MotionPorts, PortError, Ports};
 
 /// How long the bridge sleeps between polls.
 pub const POLL: Duration = Duration::from_millis(1);
@@ -291,7 +293,7 @@ impl Bridge {
 
     fn send_command(&mut self, kind: ArmCommandKind) -> bool {
         let c = self.commander.command(monotonic_ns(), kind);
-        send(&self.ports.command, c)
+        publish(&self.ports.command, c)
     }
 
     fn answer(reply: Option<oneshot::Sender<Answer>>, answer: Answer) {
@@ -452,7 +454,7 @@ impl Bridge {
             let ok = self
                 .motion
                 .as_ref()
-                .is_some_and(|m| send(&m.gripper, action));
+                .is_some_and(|m| publish(&m.gripper, action));
             return if ok {
                 Ok(None)
             } else {
@@ -512,7 +514,7 @@ impl Bridge {
             .map_err(|e| RequestError::Plan {
                 reason: e.to_string(),
             })?;
-        if !send(&motion.trajectory, sample) {
+        if !publish(&motion.trajectory, sample) {
             return Err(CommandError::Unavailable(
                 "arm/trajectory: could not send".into(),
             ));
@@ -529,7 +531,7 @@ impl Bridge {
             .commander
             .claim_due(now)
             .unwrap_or_else(|| self.commander.command(now, ArmCommandKind::TakeLease));
-        send(&self.ports.command, c);
+        publish(&self.ports.command, c);
     }
 
     fn disable_motion(&mut self) {
@@ -557,7 +559,7 @@ impl Bridge {
         if (self.gate.enabled() || waiting)
             && let Some(c) = self.commander.claim_due(now)
         {
-            send(&self.ports.command, c);
+            publish(&self.ports.command, c);
         }
     }
 

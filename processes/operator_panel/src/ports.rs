@@ -168,14 +168,3 @@ impl MotionPorts {
         })
     }
 }
-
-/// Sends `value` on `port`; `false` when it could not be loaned or sent.
-pub fn send<T: ZeroCopySend + Debug + 'static>(
-    port: &Publisher<ipc::Service, T, ()>,
-    value: T,
-) -> bool {
-    match port.loan_uninit() {
-        Ok(sample) => sample.write_payload(value).send().is_ok(),
-        Err(_) => false,
-    }
-}

@@ -113,7 +113,7 @@ impl LoopPorts {
 
     /// Publishes the arm state; `false` if it could not be sent (counted by the caller).
     pub fn publish_state(&self, state: &ArmStateV1) -> bool {
-        send(&self.state, *state)
+        proc_shell::publish(&self.state, *state)
     }
 
     /// Sends a heartbeat with the cycle count (the loop calls it every 100th cycle: loan, write,
@@ -124,16 +124,6 @@ impl LoopPorts {
 
     /// Publishes the status; `false` if it could not be sent.
     pub fn publish_status(&self, status: &ArmStatusV2) -> bool {
-        send(&self.status, *status)
-    }
-}
-
-fn send<T: ZeroCopySend + Debug + 'static>(
-    port: &Publisher<ipc::Service, T, ()>,
-    value: T,
-) -> bool {
-    match port.loan_uninit() {
-        Ok(sample) => sample.write_payload(value).send().is_ok(),
-        Err(_) => false,
+        proc_shell::publish(&self.status, *status)
     }
 }

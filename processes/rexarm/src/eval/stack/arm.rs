@@ -18,7 +18,7 @@ pub const ROUTINE_TIMEOUT_NS: u64 = 600_000_000_000;
 /// The hidden arm, and what the calibration made of it.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ArmReport {
-    /// The world's arm is the config's (no `--hidden-arm`).
+    /// The world's arm is the config's (`--exact-arm`).
     pub exact: bool,
     /// The lab ran the arm calibration routine.
     pub calibrated: bool,

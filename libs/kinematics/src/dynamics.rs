@@ -197,6 +197,21 @@ impl ArmInertia {
         }
     }
 
+    /// A point rigid with the cup, `tool_point_mm` in the cup face frame: where it is at `q`
+    /// (world, m) and how it moves with each joint, `dp/dq_j = z_j x (p - o_j)`, m/rad. What a
+    /// push on the cup (a face it bears on) does to the joints: `tau = J^T F`.
+    pub fn tool_point_jacobian(
+        &self,
+        q: &Joints,
+        tool_point_mm: &Vector3<f64>,
+    ) -> (Vector3<f64>, [Vector3<f64>; JOINTS]) {
+        let chain = self.arm.fk_frames(FrameSet::Upright, q);
+        let p = chain.frames[JOINTS].transform_point(tool_point_mm) / 1000.0;
+        let fr = self.frames(q);
+        let jac = core::array::from_fn(|j| fr.axis[j].cross(&(p - fr.origin_m[j])));
+        (p, jac)
+    }
+
     /// Every point (kg, position m, Jacobian columns) at `q`.
     fn points<'a>(
         &'a self,
@@ -403,5 +418,25 @@ mod tests {
             held > bare && held < bare + 0.025 * G_M_S2 * 0.5,
             "{bare} {held}"
         );
+    }
+
+    #[test]
+    fn the_tool_points_jacobian_is_the_derivative_of_its_position() {
+        let a = arm();
+        let tool = Vector3::new(3.0, -4.0, 17.5);
+        for q in QS {
+            let (p, jac) = a.tool_point_jacobian(&q, &tool);
+            let fk = Arm::rexarm().fk(&q).transform_point(&tool) / 1000.0;
+            assert!((p - fk).norm() < 1e-12, "{p} vs {fk}");
+            for (j, col) in jac.iter().enumerate() {
+                let h = 1e-6;
+                let (mut lo, mut hi) = (q, q);
+                lo[j] -= h;
+                hi[j] += h;
+                let d = (a.tool_point_jacobian(&hi, &tool).0 - a.tool_point_jacobian(&lo, &tool).0)
+                    / (2.0 * h);
+                assert!((d - col).norm() < 1e-7, "joint {j}: {col} vs {d}");
+            }
+        }
     }
 }

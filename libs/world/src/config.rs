@@ -101,6 +101,15 @@ pub struct GripperModel {
     /// Time constant of the low-pass filter on the cup's acceleration that enters the load, s
     /// (the lip's compliance; it also keeps the servos' step-wise motion from spiking the load).
     pub accel_filter_s: f64,
+    /// Axial stiffness of the lip, N/mm, while it is pressed onto a face ([`crate::Support`]).
+    /// An estimate from the model's own figures, not a measurement: a flat cup's lip flattens
+    /// under its own pull once sealed, so its `lip_mm` take about the steady pull (3.2 N, see
+    /// above): 3.2 N / 2 mm = 1.6 N/mm.
+    pub lip_stiffness_n_per_mm: f64,
+    /// Stiffness past the lip (the cup's rigid body on the face, or a held block on the one below:
+    /// the cup mount, the bracket and the wood in series), N/mm. An estimate: at the servos'
+    /// push of a few newtons any figure from 50 to 500 N/mm leaves the depth within 0.1 mm.
+    pub rigid_stiffness_n_per_mm: f64,
 }
 
 impl Default for GripperModel {
@@ -116,6 +125,8 @@ impl Default for GripperModel {
             slip_limit_mm: 3.0,
             slip_limit_rad: 8f64.to_radians(),
             accel_filter_s: 0.01,
+            lip_stiffness_n_per_mm: 1.6,
+            rigid_stiffness_n_per_mm: 200.0,
         }
     }
 }
@@ -305,6 +316,11 @@ impl WorldConfig {
             ("gripper.slip_limit_mm", g.slip_limit_mm),
             ("gripper.slip_limit_rad", g.slip_limit_rad),
             ("gripper.accel_filter_s", g.accel_filter_s),
+            ("gripper.lip_stiffness_n_per_mm", g.lip_stiffness_n_per_mm),
+            (
+                "gripper.rigid_stiffness_n_per_mm",
+                g.rigid_stiffness_n_per_mm,
+            ),
             ("monitor.rest_speed_mm_s", m.rest_speed_mm_s),
             ("monitor.rest_spin_rad_s", m.rest_spin_rad_s),
             ("monitor.rest_time_s", m.rest_time_s),

@@ -45,7 +45,7 @@ fn coverage_1d(offset_m: f64, half_m: f64, radius_m: f64) -> f64 {
 
 /// The face of a block (pose, half size) the cup (pose, face at its origin, approach +z) can
 /// grip now, if any: cup centre over the face, the face within `attach_distance_mm` (or at most
-/// `lip_mm` pressed in), axes within `attach_angle_rad`. The nearest such face wins.
+/// `lip_mm` pressed in, plus [`RIGID_SLOP_MM`]), axes within `attach_angle_rad`. The nearest such face wins.
 pub(crate) fn find_contact(
     model: &GripperModel,
     cup: &Pose,
@@ -64,7 +64,8 @@ pub(crate) fn find_contact(
             continue;
         }
         let gap_m = centre_local.dot(n) - half_m;
-        if gap_m > model.attach_distance_mm * M_PER_MM || gap_m < -model.lip_mm * M_PER_MM {
+        let deepest_mm = model.lip_mm + RIGID_SLOP_MM;
+        if gap_m > model.attach_distance_mm * M_PER_MM || gap_m < -deepest_mm * M_PER_MM {
             continue;
         }
         let in_plane = centre_local - n * centre_local.dot(n);
@@ -94,6 +95,10 @@ pub(crate) fn find_contact(
     }
     best
 }
+
+/// How far past its lip the cup may be and still seal, mm: the lip flat on the face, the rigid cup
+/// body bearing on it ([`crate::support`]: the servos' push presses it a few micrometres in).
+const RIGID_SLOP_MM: f64 = 0.5;
 
 /// How far past its lip the rigid cup may be pressed into a face and still count as on it, mm:
 /// a cup that comes down a few millimetres low (an arm off its table) bears on the block with

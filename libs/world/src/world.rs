@@ -19,6 +19,7 @@ use crate::grip::{self, Contact, DropReason, GripLoad};
 use crate::monitor::{Monitor, Watch};
 use crate::physics::{Physics, new_physics};
 use crate::scene::Scene;
+use crate::support::{self, Face, Support};
 use crate::truth::{EventCounts, KnockCause, WorldEvent};
 use crate::vacuum::Seal;
 
@@ -228,6 +229,7 @@ impl World {
         if self.held.is_some() {
             self.check_load(dt_s, pump_on);
         }
+        self.press_support(dt_s);
         self.physics.integration_parameters.dt = dt_s;
         self.physics.step();
         self.check_slip();
@@ -574,6 +576,81 @@ impl World {
     /// The cup face pose (FK tool frame) after the last step, mm.
     pub fn cup_pose(&self) -> Se3 {
         self.config.arm.fk(&self.joints_rad)
+    }
+
+    /// The face the arm's end bears on, or is within a few millimetres of ([`crate::support`]):
+    /// under a held block the nearest free block's top or the board, else the free block's top
+    /// under the cup face (the cup within 30 degrees of square to it). The servos' step takes it
+    /// as a contact, so the joints stop on it instead of the solver shoving the block away.
+    pub fn support(&self) -> Option<Support> {
+        self.bearing().map(|(s, _)| s)
+    }
+
+    /// [`World::support`] and the block whose face it is (`None`: the board).
+    fn bearing(&self) -> Option<(Support, Option<usize>)> {
+        let half = self.config.block_size_mm / 2.0 * M_PER_MM;
+        let g = &self.config.gripper;
+        let (point, soft_mm, mut best) = match self.held {
+            Some(h) => {
+                let bottom = support::bottom_face(&(self.cup * h.rel), half);
+                let p = bottom.centre;
+                let board = Face {
+                    centre: DVec3::new(p.x, p.y, 0.0),
+                    normal: DVec3::Z,
+                    half_m: f64::INFINITY,
+                };
+                (p, 0.0, board.height_over(p).map(|h| (h, board, None)))
+            }
+            None => (self.cup.translation, g.lip_mm, None),
+        };
+        let approach = self.cup.rotation * DVec3::Z;
+        for index in 0..self.blocks.len() {
+            if self.held.is_some_and(|h| h.index == index) {
+                continue;
+            }
+            let Some(pose) = self.block_pose(index) else {
+                continue;
+            };
+            let face = support::top_face(&pose, half);
+            if self.held.is_none() && (-approach).dot(face.normal) < 30f64.to_radians().cos() {
+                continue;
+            }
+            if let Some(h) = face.height_over(point)
+                && best.is_none_or(|(b, _, _)| h < b)
+            {
+                best = Some((h, face, Some(index)));
+            }
+        }
+        best.map(|(_, face, index)| {
+            (
+                support::support_on(g, &self.cup, point, &face, soft_mm),
+                index,
+            )
+        })
+    }
+
+    /// The face's push on the block the arm's end bears on, as an impulse over `dt_s` at the
+    /// bearing point: the reaction of the force the servos' step feels.
+    fn press_support(&mut self, dt_s: f64) {
+        let Some((s, Some(index))) = self.bearing() else {
+            return;
+        };
+        let cup = self.config.arm.fk(&self.joints_rad);
+        let (force_n, _) = s.push_n(s.depth_mm(&cup));
+        if force_n <= 0.0 {
+            return;
+        }
+        let n = DVec3::from_array(s.normal);
+        let at = self
+            .cup
+            .transform_point(DVec3::from_array(s.tool_point_mm) * M_PER_MM);
+        if let Some(body) = self
+            .blocks
+            .get(index)
+            .and_then(|b| self.physics.bodies.get_mut(b.body))
+        {
+            body.apply_impulse_at_point(-n * force_n * dt_s, at, true);
+        }
     }
 
     /// The id of the block the cup holds.

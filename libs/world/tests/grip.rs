@@ -259,3 +259,27 @@ fn the_world_can_move_to_another_thread() {
     let (world, _) = ready();
     send(&world);
 }
+
+#[test]
+fn the_face_under_the_cup_or_under_the_held_block_is_the_arms_support() {
+    let (mut world, above) = ready();
+    assert!(world.support().is_none(), "50 mm above: no face yet");
+    let near = top_down(&world, [BLOCK_XY[0], BLOCK_XY[1], SIZE + 5.0], YAW, &above);
+    move_to(&mut world, &near, 0.5, false);
+    let s = world.support().expect("5 mm above the top face");
+    assert!((s.face_point_mm[2] - SIZE).abs() < 0.1, "{s:?}");
+    assert!((s.normal[2] - 1.0).abs() < 1e-3, "{s:?}");
+    assert_eq!(s.soft_mm, world.config().gripper.lip_mm);
+    let depth = s.depth_mm(&world.cup_pose());
+    assert!((depth + 5.0).abs() < 0.2, "{depth}");
+    // Gripped and lifted 8 mm: the held block's bottom bears on the board, wood on wood.
+    let events = grasp_at(&mut world, &near, 0.0);
+    assert!(grasped(&events).is_some(), "{events:?}");
+    let lifted = top_down(&world, [BLOCK_XY[0], BLOCK_XY[1], SIZE + 8.0], YAW, &near);
+    move_to(&mut world, &lifted, 0.5, true);
+    let s = world.support().expect("8 mm above the board");
+    assert_eq!(s.soft_mm, 0.0);
+    assert!(s.face_point_mm[2].abs() < 1e-9, "{s:?}");
+    let depth = s.depth_mm(&world.cup_pose());
+    assert!((depth + 8.0).abs() < 0.5, "{depth}");
+}

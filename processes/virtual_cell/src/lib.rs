@@ -59,6 +59,7 @@ pub mod arduino;
 pub mod bus;
 pub mod camera;
 pub mod cli;
+pub mod contact;
 pub mod drive;
 pub mod guide;
 pub mod physics;

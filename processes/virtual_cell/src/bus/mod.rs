@@ -113,6 +113,8 @@ pub struct VirtualBus {
     servos: [VirtualServo; JOINTS],
     joints: [JointConfig; JOINTS],
     arm: Option<ArmInertia>,
+    /// The face the arm's end bears on, from the world ([`crate::contact`]).
+    support: Option<world::Support>,
     guide: Option<Guide>,
     hand: Option<HandSession>,
     decoder: Decoder,
@@ -130,6 +132,7 @@ impl VirtualBus {
             servos: setup.servos.map(VirtualServo::new),
             joints: setup.joints,
             arm: setup.arm,
+            support: None,
             guide: setup.guide,
             hand: None,
             decoder: Decoder::for_instructions(),
@@ -232,8 +235,12 @@ impl VirtualBus {
         let (mass, external) = match &self.arm {
             Some(arm) => {
                 let t = arm.terms(&q, &qd);
-                let ext: Joints = std::array::from_fn(|j| t.gravity_nm[j] + t.bias_nm[j]);
-                (t.mass_kg_m2, ext)
+                let mut ext: Joints = std::array::from_fn(|j| t.gravity_nm[j] + t.bias_nm[j]);
+                let mut mass = t.mass_kg_m2;
+                if let Some(s) = &self.support {
+                    crate::contact::bear(arm, s, &q, &qd, dt_s, &mut mass, &mut ext);
+                }
+                (mass, ext)
             }
             None => ([[0.0; JOINTS]; JOINTS], [0.0; JOINTS]),
         };
@@ -260,6 +267,12 @@ impl VirtualBus {
                 dt_s,
             );
         }
+    }
+
+    /// The face the arm's end bears on from now on (the world's [`world::World::support`]), or
+    /// none: it pushes back on the joints when the end presses into it.
+    pub fn set_support(&mut self, support: Option<world::Support>) {
+        self.support = support;
     }
 
     /// A block held at the cup from now on (`kg`, its centre `beyond_mm` past the cup face), or

@@ -562,3 +562,75 @@ fn the_same_inputs_give_the_same_replies_and_motion_bit_for_bit() {
         assert!((a - b).abs() < 1e-9);
     }
 }
+
+/// Torque on, every joint sent to `goal_rad` at 1 rad/s.
+fn send_goal(b: &mut VirtualBus, goal_rad: f64) {
+    send(
+        b,
+        0,
+        Instruction::Write {
+            id: BROADCAST_ID,
+            address: 24,
+            data: &[1],
+        },
+    );
+    let data: Vec<[u8; 4]> = (0..6)
+        .map(|i| {
+            let model = if i < 3 { Model::Mx28 } else { Model::Ax12a };
+            let s = model.moving_speed_from_rad_s(1.0).unwrap();
+            goal_and_speed(model.rad_to_ticks(goal_rad).unwrap(), s)
+        })
+        .collect();
+    let pairs: Vec<(u8, &[u8])> = data
+        .iter()
+        .enumerate()
+        .map(|(i, d)| (i as u8 + 1, &d[..]))
+        .collect();
+    send(
+        b,
+        1_000_000,
+        Instruction::SyncWrite {
+            address: ct::GOAL_POSITION.address,
+            data_len: 4,
+            entries: SyncWriteEntries::new(&pairs),
+        },
+    );
+}
+
+#[test]
+fn a_face_in_the_way_stops_the_cup_on_its_lip_without_a_bounce() {
+    let arm = cell().arm().clone();
+    let (start, goal) = (arm.fk(&[0.0; JOINTS]), arm.fk(&[0.5; JOINTS]));
+    // A face the cup meets 5 mm before its goal, square to its way in.
+    let way = (start.translation_mm - goal.translation_mm).normalize();
+    let face = goal.translation_mm + way * 5.0;
+    let support = world::Support {
+        tool_point_mm: [0.0; 3],
+        face_point_mm: face.into(),
+        normal: way.into(),
+        soft_mm: 2.0,
+        soft_n_per_mm: 1.6,
+        rigid_n_per_mm: 200.0,
+    };
+    let depth = |b: &VirtualBus| support.depth_mm(&arm.fk(&b.joint_positions_rad()));
+    let mut free = bus();
+    send_goal(&mut free, 0.5);
+    free.advance(3_000_000_000);
+    assert!(depth(&free) > 4.0, "without the face: {}", depth(&free));
+    let mut b = bus();
+    b.set_support(Some(support));
+    send_goal(&mut b, 0.5);
+    b.advance(2_500_000_000);
+    let mut seen = Vec::new();
+    for k in 1..=500 {
+        b.advance(2_500_000_000 + k * 1_000_000);
+        seen.push(depth(&b));
+    }
+    let (lo, hi) = seen
+        .iter()
+        .fold((f64::MAX, f64::MIN), |(l, h), d| (l.min(*d), h.max(*d)));
+    // It rests on the face: into the lip, not through the rigid stop, and still.
+    assert!(lo > 0.0 && hi < 2.2, "depth {lo}..{hi} mm");
+    assert!(hi - lo < 0.02, "depth {lo}..{hi} mm");
+    assert_eq!(b.overload_trips(), 0);
+}

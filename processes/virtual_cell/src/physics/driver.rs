@@ -153,6 +153,11 @@ impl WorldDriver {
             .map(|_| (c.block_mass_g / 1000.0, c.block_size_mm / 2.0))
     }
 
+    /// The face the arm's end bears on ([`world::World::support`]).
+    pub fn support(&self) -> Option<world::Support> {
+        self.world.support()
+    }
+
     /// End of the last step, ns (None before the first snapshot).
     pub fn time_ns(&self) -> Option<u64> {
         self.time_ns

@@ -196,6 +196,7 @@ impl BusThread {
         self.bus.advance(now);
         if let Ok(mut s) = self.shared.try_lock() {
             self.bus.set_payload(s.payload);
+            self.bus.set_support(s.support);
             // The pump and cup fields are the Arduino thread's: left as they are.
             let bus = &self.bus;
             s.stamp_ns = bus.now_ns();

@@ -79,6 +79,8 @@ pub struct CellSnapshot {
     /// The block the cup holds, as a load on the joints: kg and its centre's distance past the
     /// cup face, mm (the world thread's field; `WorldDriver::payload`).
     pub payload: Option<(f64, f64)>,
+    /// The face the arm's end bears on (the world thread's field; `WorldDriver::support`).
+    pub support: Option<world::Support>,
 }
 
 impl CellSnapshot {

@@ -105,12 +105,11 @@ impl WorldThread {
             }
             stats.tick(tick.missed, n, self.driver.behind_ns());
             if n > 0 {
-                let payload = self.driver.payload();
-                if payload != snapshot.payload {
-                    self.shared
-                        .lock()
-                        .unwrap_or_else(PoisonError::into_inner)
-                        .payload = payload;
+                let (payload, support) = (self.driver.payload(), self.driver.support());
+                if payload != snapshot.payload || support != snapshot.support {
+                    let mut shared = self.shared.lock().unwrap_or_else(PoisonError::into_inner);
+                    shared.payload = payload;
+                    shared.support = support;
                 }
                 self.driver.write_view(&mut local);
                 dirty = true;

@@ -202,12 +202,14 @@ impl LockstepCell {
             pump_off_ns: arduino.pump_off_since_ns(),
             hand_active: false,
             payload: self.world.payload(),
+            support: self.world.support(),
         };
         self.world.observe(&self.snapshot);
         while self.world.step(&mut self.world_events)? {}
         // The block the cup holds loads the joints from the next step (as in the process set,
         // where the world thread hands it to the bus thread).
         self.bus.set_payload(self.world.payload());
+        self.bus.set_support(self.world.support());
         Ok(())
     }
 

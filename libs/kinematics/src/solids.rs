@@ -25,6 +25,19 @@ use nalgebra::Vector3;
 
 use crate::{Arm, ChainFrames, FrameSet, JOINTS, Joints};
 
+/// The servo loop's guard samples a plan's path so that no joint moves more than this between
+/// two samples, rad: 1.6 mm at the cup 330 mm out, which the clearance checks may miss between
+/// samples. The planner checks its plans the same way before it sends them.
+pub const GUARD_SAMPLE_STEP_RAD: f64 = 0.005;
+/// ... at most this many samples a segment (a segment of 3 rad at 0.005 rad a step takes 600).
+pub const GUARD_MAX_SAMPLES_PER_SEGMENT: usize = 4096;
+/// The gap the guard wants between the solids and the board, the base and each other, mm (0: no
+/// contact).
+pub const GUARD_CLEARANCE_MM: f64 = 0.0;
+/// Where the cup's rigid body ends behind its face for the guard, mm: the virtual cell's lip
+/// (`world::GripperModel::lip_mm`).
+pub const GUARD_LIP_MM: f64 = 2.0;
+
 /// Sizes of the arm's solids, mm (what the links can hit).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ArmSolids {

@@ -118,6 +118,9 @@ pub struct Rect {
 pub struct PlannerConfig {
     /// Kinematics and joint limits.
     pub arm: Arm,
+    /// The arm the servo loop's guard checks plans with (the cell's nominal one, also when
+    /// `arm` is calibrated): every plan is checked against it before it is sent.
+    pub guard_arm: Arm,
     /// The joints' speed limits (the servos' real ones).
     pub limits: SpeedLimits,
     /// Scaling, shortest segment, pump dwells.
@@ -168,6 +171,7 @@ impl PlannerConfig {
             .collect::<Result<Vec<_>, _>>()?;
         let config = Self {
             arm: cell.arm().clone(),
+            guard_arm: cell.arm().clone(),
             limits: *cell.speed_limits(),
             plan_options: cell.plan_options(),
             lookahead_s: cell.lookahead().lookahead_s(),

@@ -100,6 +100,37 @@ impl Plan {
             .map(|(speed_rad_s, _)| speed_rad_s)
     }
 
+    /// The path's samples for a clearance check: each segment cut so that no joint moves more
+    /// than `step_rad` between two samples (by its peak speed; at most `max_per_segment` cuts),
+    /// both ends included, as `(t_s, q_rad)`. The servo loop's guard and the planner sample the
+    /// same way, so a plan the planner found clear is the plan the guard finds clear.
+    pub fn path_samples(
+        &self,
+        step_rad: f64,
+        max_per_segment: usize,
+    ) -> impl Iterator<Item = (f64, Joints)> + '_ {
+        let segments = self.knots.len().saturating_sub(1);
+        let single = (segments == 0).then(|| (0.0, self.knots[0].q_rad));
+        (0..segments)
+            .flat_map(move |segment| {
+                let (t0, t1) = (self.knots[segment].t_s, self.knots[segment + 1].t_s);
+                let peak = self.peak_speed_rad_s(segment).unwrap_or([0.0; JOINTS]);
+                let travel_rad = peak.iter().fold(0.0, |m: f64, v| m.max(v * (t1 - t0)));
+                // A non-finite travel (a linear plan's) samples the ends only.
+                let steps = (travel_rad / step_rad).ceil();
+                let steps = if steps.is_finite() {
+                    (steps as usize).clamp(1, max_per_segment.max(1))
+                } else {
+                    1
+                };
+                (0..=steps).map(move |k| {
+                    let t_s = t0 + (t1 - t0) * k as f64 / steps as f64;
+                    (t_s, self.sample(t_s).q_rad)
+                })
+            })
+            .chain(single)
+    }
+
     /// The exact peak `|d²q/dt²|` of every joint over segment `segment`, rad/s², or `None` past
     /// the last segment.
     ///

@@ -39,14 +39,12 @@ impl Default for CoreOptions {
     }
 }
 
-/// The path is sampled so that no joint moves more than this between two samples, rad: 1.6 mm
-/// at the cup 330 mm out, which the clearance checks may miss between samples.
-pub const SAMPLE_STEP_RAD: f64 = 0.005;
-/// The gap the solids must keep from the board, the base and each other, mm (0: no contact).
-pub const CLEARANCE_MM: f64 = 0.0;
-/// Where the cup's rigid body ends behind its face, mm: the virtual cell's lip
-/// (`world::GripperModel::lip_mm`).
-pub const LIP_MM: f64 = 2.0;
+/// The guard's sampling, clearance and lip ([`kinematics::solids`], shared with the planner's own
+/// check of its plans).
+pub use kinematics::solids::{
+    GUARD_CLEARANCE_MM as CLEARANCE_MM, GUARD_LIP_MM as LIP_MM,
+    GUARD_SAMPLE_STEP_RAD as SAMPLE_STEP_RAD,
+};
 
 /// The core's configuration could not be built from the cell.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]

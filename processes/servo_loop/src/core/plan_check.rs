@@ -137,9 +137,7 @@ pub struct PlanLimits {
     pub lip_mm: f64,
 }
 
-/// The samples of one segment are capped at this many (a segment of 3 rad at 0.005 rad a step
-/// takes 600).
-const MAX_SAMPLES_PER_SEGMENT: usize = 4096;
+use kinematics::solids::GUARD_MAX_SAMPLES_PER_SEGMENT as MAX_SAMPLES_PER_SEGMENT;
 
 /// A plan that passed [`PlanChecker::check`]: only the checker makes one.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -324,25 +322,8 @@ pub(crate) fn build(plan: &TrajectoryV2, candidate: &mut Plan) -> Result<(), Rej
 
 /// Samples the path of every segment: joints inside their limits, the solids clear.
 fn check_path(id: u64, plan: &Plan, limits: &PlanLimits) -> Result<(), Rejection> {
-    let knots = plan.knots();
-    for segment in 0..knots.len().saturating_sub(1) {
-        let (t0, t1) = (knots[segment].t_s, knots[segment + 1].t_s);
-        let peak = plan.peak_speed_rad_s(segment).unwrap_or([0.0; JOINTS]);
-        let travel_rad = peak.iter().fold(0.0, |m: f64, v| m.max(v * (t1 - t0)));
-        // A non-finite travel (impossible after the speed check) samples the ends only.
-        let steps = (travel_rad / limits.sample_step_rad).ceil();
-        let steps = if steps.is_finite() {
-            (steps as usize).clamp(1, MAX_SAMPLES_PER_SEGMENT)
-        } else {
-            1
-        };
-        for k in 0..=steps {
-            let t_s = t0 + (t1 - t0) * k as f64 / steps as f64;
-            check_pose(id, &plan.sample(t_s).q_rad, t_s, limits)?;
-        }
-    }
-    if knots.len() == 1 {
-        check_pose(id, &knots[0].q_rad, 0.0, limits)?;
+    for (t_s, q_rad) in plan.path_samples(limits.sample_step_rad, MAX_SAMPLES_PER_SEGMENT) {
+        check_pose(id, &q_rad, t_s, limits)?;
     }
     Ok(())
 }

@@ -2,6 +2,10 @@
 //! block (from the top), slowest where a side grip is carried.
 
 use kinematics::Joints;
+use kinematics::solids::{
+    ArmShape, ArmSolids, GUARD_CLEARANCE_MM, GUARD_LIP_MM, GUARD_MAX_SAMPLES_PER_SEGMENT,
+    GUARD_SAMPLE_STEP_RAD,
+};
 use shared_types::MAX_KNOTS;
 use trajectory::{Knot, Plan, PlanOptions, SpeedLimits, Waypoint};
 
@@ -9,6 +13,10 @@ use super::{
     LIFT_MAX_ACCEL_RAD_S2, MotionPlanner, Planned, SIDE_GRIP_MAX_ACCEL_RAD_S2, SIDE_GRIP_MAX_RAD_S,
 };
 use crate::error::MotionError;
+
+/// What the planner keeps beyond the guard's clearance, mm: the guard samples the plan as the
+/// servo loop times it, which may differ from the planner's timing by a cycle.
+const GUARD_MARGIN_MM: f64 = 1.0;
 
 /// How fast a segment may go: by what the cup holds while it runs.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -110,7 +118,25 @@ impl MotionPlanner<'_> {
         let plan = Plan::from_knots(&knots, self.cfg.plan_options.scaling)?;
         // Slowed where the servos' torque could not keep up (the cell's motor model).
         let plan = self.cfg.torque.fit(&plan)?;
+        self.guarded(&plan)?;
         planned(plan, end_q)
+    }
+
+    /// The servo loop's guard on `plan`, as the servo loop will run it: every solid clear of the
+    /// board, the base and the others along the whole path, by the guard's sampling and with the
+    /// arm it uses ([`PlannerConfig::guard_arm`](crate::PlannerConfig)), plus
+    /// [`GUARD_MARGIN_MM`] for the re-timing the servo loop may do.
+    pub(crate) fn guarded(&self, plan: &Plan) -> Result<(), MotionError> {
+        for (t_s, q) in plan.path_samples(GUARD_SAMPLE_STEP_RAD, GUARD_MAX_SAMPLES_PER_SEGMENT) {
+            let shape = ArmShape::at(&self.cfg.guard_arm, &ArmSolids::default(), GUARD_LIP_MM, &q);
+            if let Some(contact) = shape.first_contact(GUARD_CLEARANCE_MM + GUARD_MARGIN_MM) {
+                return Err(MotionError::Blocked {
+                    what: "the plan",
+                    detail: format!("at {t_s:.3} s {contact} (the servo loop would refuse it)"),
+                });
+            }
+        }
+        Ok(())
     }
 
     /// The speed limits and plan options of a class of segment.

@@ -700,3 +700,31 @@ fn sets_aside(decision: Decision, color: BlockColor) -> crate::task::Move {
         other => panic!("{other:?}"),
     }
 }
+
+#[test]
+fn a_plan_the_servo_loops_guard_would_refuse_is_not_sent() {
+    let cfg = cfg();
+    let sc = scene(vec![]);
+    let planner = MotionPlanner::new(&cfg, &sc);
+    let start = hold_q(&cfg);
+    // Shoulder back and elbow folded: the forearm comes down onto the turret (the servo loop's
+    // own refusal test).
+    let folded = [0.0, -1.738, -2.094, 0.0, -2.0, 0.0];
+    let knot = |t_s: f64, q_rad| trajectory::Knot {
+        t_s,
+        q_rad,
+        pump_on: false,
+        ramp_s: 0.0,
+    };
+    let plan = trajectory::Plan::from_knots(
+        &[knot(0.0, start), knot(3.0, folded), knot(6.0, start)],
+        cfg.plan_options.scaling,
+    )
+    .unwrap();
+    let text = planner.guarded(&plan).expect_err("refused").to_string();
+    assert!(text.contains("servo loop would refuse"), "{text}");
+    assert!(text.contains(" s "), "names the time: {text}");
+    let clear =
+        trajectory::Plan::from_knots(&[knot(0.0, start)], cfg.plan_options.scaling).unwrap();
+    assert!(planner.guarded(&clear).is_ok());
+}

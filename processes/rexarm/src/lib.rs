@@ -19,6 +19,7 @@ mod colors_cmd;
 mod detect_cmd;
 pub mod eval;
 mod kinematics_cmd;
+pub mod mcap;
 mod plan_cmd;
 pub mod record;
 mod repeat_cmd;
@@ -71,8 +72,12 @@ pub enum Command {
     /// Calibrate the camera: intrinsic, register, depth, extrinsic, auto, colors (seed V), lab.
     Calibrate(CalibrateArgs),
     /// Record a run (arm/state, task/status, camera/frame, vision/blocks) until Ctrl-C, then
-    /// write joints.csv and the pictures (joints, gripper path, jitter, final frame) into --out.
+    /// write joints.csv and the pictures (joints, gripper path, jitter, final frame) into --out,
+    /// and/or an MCAP file for Foxglove and `replay` (--mcap).
     Record(record::RecordArgs),
+    /// Publish a recording's samples (`record --mcap`) on iceoryx2 again, at the recorded pace,
+    /// for the operator panel or the block detector; exits at the end.
+    Replay(mcap::replay::ReplayArgs),
     /// Evaluate on the virtual cell: `detect` (the vision path on rendered scenes), `stack` (the
     /// whole stack in lockstep on a virtual clock: success rate, task times).
     Eval(eval::EvalArgs),
@@ -126,6 +131,7 @@ pub fn run(cli: Cli) -> ExitCode {
         Command::Repeat(args) => (repeat_cmd::repeat(&cli.config, args), false),
         Command::Arm(args) => (repeat_cmd::arm(args), args.json),
         Command::Record(args) => (record::record(&cli.config, args), false),
+        Command::Replay(args) => (mcap::replay::replay(args), false),
         Command::Eval(args) => (eval::eval(&cli.config, args), args.what.json()),
         Command::Bound(args) => (bound_cmd::bound(&cli.config, args), args.what.json()),
         Command::Urdf(args) => (urdf_cmd::urdf_cmd(&cli.config, args), false),

@@ -1,7 +1,10 @@
 //! No planner code reads the truth: the sources of the workspace's crates are scanned for the
 //! names of `sim/truth` (and, in the planning path, the world's evaluation files and the
 //! `--write-truth` dump). The truth's users are the virtual cell (its producer), `libs/world`
-//! (the physics that computes it), the evaluation (`processes/rexarm/src/eval*`), and tests.
+//! (the physics that computes it), the evaluation (`processes/rexarm/src/eval*`), the recorder
+//! (`processes/rexarm/src/record*` and `src/mcap*`: `rexarm record --mcap` keeps the truth in its
+//! own channel for whoever reviews the run, and `rexarm replay` puts it back on its own
+//! service), and tests.
 //!
 //! This is the static half; the dynamic half is `world_summary.json`'s `truth_readers`: the
 //! processes iceoryx2 lists as subscribers of `sim/truth` during a run (see `tests/world.rs`).
@@ -47,8 +50,18 @@ fn offending<'a>(text: &str, tokens: &[&'a str]) -> Vec<&'a str> {
         .collect()
 }
 
+/// The parts of the rexarm CLI that observe a run from outside (`src/<name>*`): the evaluation
+/// and the recorder.
+const OBSERVERS: [&str; 3] = ["eval", "record", "mcap"];
+
+/// Whether `name` in `dir` is one of the [`OBSERVERS`].
+fn observer(dir: Option<&Path>, name: &str) -> bool {
+    dir.is_some_and(|d| d.ends_with("processes/rexarm/src"))
+        && OBSERVERS.iter().any(|o| name.starts_with(o))
+}
+
 /// The source files of a crate: every `.rs` and `.toml` outside `tests/`, `benches/` and
-/// `target/`, and outside `src/eval*` of the rexarm CLI (the evaluation).
+/// `target/`, and outside the [`OBSERVERS`] of the rexarm CLI.
 fn sources(krate: &Path, out: &mut Vec<PathBuf>) {
     let Ok(entries) = std::fs::read_dir(krate) else {
         return;
@@ -56,22 +69,13 @@ fn sources(krate: &Path, out: &mut Vec<PathBuf>) {
     for e in entries.flatten() {
         let p = e.path();
         let name = e.file_name().to_string_lossy().into_owned();
+        let observing = observer(p.parent(), &name);
         if p.is_dir() {
-            let evaluation = p
-                .parent()
-                .is_some_and(|d| d.ends_with("processes/rexarm/src"))
-                && name.starts_with("eval");
-            if !matches!(name.as_str(), "tests" | "benches" | "target") && !evaluation {
+            if !matches!(name.as_str(), "tests" | "benches" | "target") && !observing {
                 sources(&p, out);
             }
-        } else if name.ends_with(".rs") || name.ends_with(".toml") {
-            let evaluation = p
-                .parent()
-                .is_some_and(|d| d.ends_with("processes/rexarm/src"))
-                && name.starts_with("eval");
-            if !evaluation {
-                out.push(p);
-            }
+        } else if (name.ends_with(".rs") || name.ends_with(".toml")) && !observing {
+            out.push(p);
         }
     }
 }
@@ -112,9 +116,9 @@ fn the_scan_finds_the_names_in_any_case() {
     sources(&common::workspace().join("processes/rexarm"), &mut files);
     assert!(!files.is_empty());
     assert!(
-        files
+        files.iter().all(|f| OBSERVERS
             .iter()
-            .all(|f| !f.display().to_string().contains("/src/eval")),
+            .all(|o| !f.display().to_string().contains(&format!("/src/{o}")))),
         "{files:?}"
     );
 }

@@ -4,13 +4,16 @@
 use std::time::{Duration, Instant};
 
 use anyhow::anyhow;
-use iceoryx2::prelude::*;
+use iceoryx2::node::Node;
+use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::prelude::{ServiceName, ipc};
 use shared_types::services::{self, ServiceNames};
 use shared_types::{
-    ArmStateV1, BlockDetectionsV1, CameraFrameV1, FrameSource, TaskStatusV1, TaskStep,
+    ArmStateV1, ArmStatusV2, BlockDetectionsV1, CameraFrameV1, FrameSource, TaskStatusV1, TaskStep,
 };
 
 use super::data::Recorded;
+use super::mcap_tap::{Item, Tap};
 
 /// How long the loop sleeps between polls; `arm/state`'s largest buffer (64 samples at 1 kHz)
 /// holds 32 of these.
@@ -77,55 +80,258 @@ macro_rules! subscribe {
     }};
 }
 
+/// What `listen` records and how.
+#[derive(Debug)]
+pub struct Listen<'a> {
+    /// What the `ready:` line says it records into.
+    pub into: String,
+    /// Stop once `task/status` says the task is done or failed.
+    pub until_task_end: bool,
+    /// Keep the time series and frame copies for the CSV files and pictures (`--out`).
+    pub keep_rows: bool,
+    /// Hand every sample to the MCAP writer (`--mcap`).
+    pub tap: Option<&'a mut Tap>,
+}
+
+type Sub<T> = Subscriber<ipc::Service, T, ()>;
+
+/// The recorder's subscriptions.
+struct Ports {
+    state: Sub<ArmStateV1>,
+    task: Sub<TaskStatusV1>,
+    frames: Sub<CameraFrameV1>,
+    blocks: Sub<BlockDetectionsV1>,
+    /// `arm/status` and `sim/truth`, for the MCAP only.
+    mcap: Option<(Sub<ArmStatusV2>, Sub<BlockDetectionsV1>)>,
+}
+
+impl Ports {
+    fn open(node: &Node<ipc::Service>, names: &ServiceNames, mcap: bool) -> anyhow::Result<Self> {
+        let frames = if mcap {
+            subscribe!(
+                node,
+                names.camera_frame(),
+                CameraFrameV1,
+                services::CAMERA_FRAME_QOS,
+                keep_all
+            )
+        } else {
+            subscribe!(
+                node,
+                names.camera_frame(),
+                CameraFrameV1,
+                services::CAMERA_FRAME_QOS
+            )
+        };
+        // The MCAP keeps every detection; the pictures only the newest.
+        let blocks = if mcap {
+            subscribe!(
+                node,
+                names.vision_blocks(),
+                BlockDetectionsV1,
+                services::VISION_BLOCKS_QOS,
+                keep_all
+            )
+        } else {
+            subscribe!(
+                node,
+                names.vision_blocks(),
+                BlockDetectionsV1,
+                services::VISION_BLOCKS_QOS
+            )
+        };
+        let mcap = if mcap {
+            let status = subscribe!(
+                node,
+                names.arm_status(),
+                ArmStatusV2,
+                services::ARM_STATUS_QOS,
+                keep_all
+            );
+            let truth = subscribe!(
+                node,
+                names.sim_truth(),
+                BlockDetectionsV1,
+                services::SIM_TRUTH_QOS,
+                keep_all
+            );
+            Some((status, truth))
+        } else {
+            None
+        };
+        Ok(Self {
+            state: subscribe!(
+                node,
+                names.arm_state(),
+                ArmStateV1,
+                services::ARM_STATE_QOS,
+                keep_all
+            ),
+            task: subscribe!(
+                node,
+                names.task_status(),
+                TaskStatusV1,
+                services::TASK_STATUS_QOS,
+                keep_all
+            ),
+            frames,
+            blocks,
+            mcap,
+        })
+    }
+}
+
+fn recv_error(what: &ServiceName, e: &dyn core::fmt::Debug) -> anyhow::Error {
+    anyhow!("receiving {what}: {e:?}")
+}
+
+/// Drains `arm/state`, `task/status` and `vision/blocks`; true once the task has ended (with
+/// `until_task_end`).
+fn poll_samples(
+    ports: &Ports,
+    names: &ServiceNames,
+    how: &mut Listen<'_>,
+    seen: &mut Seen,
+) -> anyhow::Result<bool> {
+    let mut task_ended = false;
+    while let Some(s) = ports
+        .state
+        .receive()
+        .map_err(|e| recv_error(names.arm_state(), &e))?
+    {
+        if s.validate().is_err() {
+            seen.invalid += 1;
+            continue;
+        }
+        if let Some(tap) = how.tap.as_deref_mut() {
+            tap.send(Item::State(Box::new(*s)));
+        }
+        if how.keep_rows && seen.recorded.joints.len() < MAX_JOINT_ROWS {
+            seen.recorded.push_state(&s);
+        } else {
+            let t = &mut seen.recorded.tracker;
+            t.observe(s.seq, s.stamp_ns, s.wake_lateness_ns, s.cycle_duration_ns);
+            seen.not_kept += u64::from(how.keep_rows);
+        }
+    }
+    while let Some(s) = ports
+        .task
+        .receive()
+        .map_err(|e| recv_error(names.task_status(), &e))?
+    {
+        if s.validate().is_err() {
+            seen.invalid += 1;
+            continue;
+        }
+        if let Some(tap) = how.tap.as_deref_mut() {
+            tap.send(Item::Task(Box::new(*s)));
+        }
+        seen.recorded.push_task(&s);
+        task_ended |=
+            how.until_task_end && matches!(s.step(), Ok(TaskStep::Done | TaskStep::Failed));
+    }
+    while let Some(s) = ports
+        .blocks
+        .receive()
+        .map_err(|e| recv_error(names.vision_blocks(), &e))?
+    {
+        if s.validate().is_err() {
+            seen.invalid += 1;
+            continue;
+        }
+        if let Some(tap) = how.tap.as_deref_mut() {
+            tap.send(Item::Blocks(Box::new(*s)));
+        }
+        seen.last_blocks = Some(*s);
+    }
+    if let (Some((status, truth)), Some(tap)) = (&ports.mcap, how.tap.as_deref_mut()) {
+        while let Some(s) = status
+            .receive()
+            .map_err(|e| recv_error(names.arm_status(), &e))?
+        {
+            if s.validate().is_err() {
+                seen.invalid += 1;
+            } else {
+                tap.send(Item::Status(Box::new(*s)));
+            }
+        }
+        while let Some(s) = truth
+            .receive()
+            .map_err(|e| recv_error(names.sim_truth(), &e))?
+        {
+            if s.validate().is_err() {
+                seen.invalid += 1;
+            } else {
+                tap.send(Item::Truth(Box::new(*s)));
+            }
+        }
+    }
+    Ok(task_ended)
+}
+
+/// Takes the camera frames: every one for the MCAP, the newest four times a second for the
+/// pictures (and the last one at the task's end).
+fn poll_frames(
+    ports: &Ports,
+    names: &ServiceNames,
+    how: &mut Listen<'_>,
+    seen: &mut Seen,
+    next_picture: &mut Instant,
+    task_ended: bool,
+) -> anyhow::Result<()> {
+    let pictures_due = |next: Instant| how.keep_rows && (task_ended || Instant::now() >= next);
+    if !pictures_due(*next_picture) && how.tap.is_none() {
+        return Ok(());
+    }
+    while let Some(f) = ports
+        .frames
+        .receive()
+        .map_err(|e| recv_error(names.camera_frame(), &e))?
+    {
+        if f.validate().is_err() {
+            seen.invalid += 1;
+            continue;
+        }
+        if pictures_due(*next_picture) {
+            *next_picture = Instant::now() + FRAME_EVERY;
+            if seen.first_frame.is_none() {
+                copy_frame(&mut seen.first_frame, &f);
+            }
+            copy_frame(&mut seen.last_frame, &f);
+        }
+        if let Some(tap) = how.tap.as_deref_mut() {
+            tap.frame(&f);
+        }
+    }
+    Ok(())
+}
+
 /// Subscribes under `names`, logs `ready:`, and records until SIGINT or SIGTERM.
 ///
 /// With `until_task_end` it also stops by itself once `task/status` says the task is done or
 /// failed (the newest frame is taken then), so its ports are gone before the supervisor checks
-/// that the set left nothing behind.
-pub fn listen(
-    names: &ServiceNames,
-    period_ns: u64,
-    out: &str,
-    until_task_end: bool,
-) -> anyhow::Result<Seen> {
+/// that the set left nothing behind. With a tap it also subscribes to `arm/status` and
+/// `sim/truth`, and takes every camera frame (the tap decimates them).
+pub fn listen(names: &ServiceNames, period_ns: u64, mut how: Listen<'_>) -> anyhow::Result<Seen> {
     let node = proc_shell::node()?;
     // iceoryx2 installs its SIGINT/SIGTERM handler at the first wait: do it before `ready:`, so
     // a stop request that follows the ready line always ends the recording cleanly.
     if node.wait(Duration::ZERO).is_err() {
         return Err(anyhow!("interrupted before recording started"));
     }
-    let state = subscribe!(
-        node,
-        names.arm_state(),
-        ArmStateV1,
-        services::ARM_STATE_QOS,
-        keep_all
-    );
-    let task = subscribe!(
-        node,
-        names.task_status(),
-        TaskStatusV1,
-        services::TASK_STATUS_QOS,
-        keep_all
-    );
-    let frames = subscribe!(
-        node,
-        names.camera_frame(),
-        CameraFrameV1,
-        services::CAMERA_FRAME_QOS
-    );
-    let blocks = subscribe!(
-        node,
-        names.vision_blocks(),
-        BlockDetectionsV1,
-        services::VISION_BLOCKS_QOS
-    );
+    let ports = Ports::open(&node, names, how.tap.is_some())?;
+    let extra = if ports.mcap.is_some() {
+        format!(", {}, {}", names.arm_status(), names.sim_truth())
+    } else {
+        String::new()
+    };
     eprintln!(
-        "ready: rexarm record: {}, {}, {}, {} into {out} (stop with Ctrl-C or SIGTERM)",
+        "ready: rexarm record: {}, {}, {}, {}{extra} into {} (stop with Ctrl-C or SIGTERM)",
         names.arm_state(),
         names.task_status(),
         names.camera_frame(),
-        names.vision_blocks()
+        names.vision_blocks(),
+        how.into
     );
     let mut seen = Seen {
         recorded: Recorded::new(period_ns),
@@ -137,53 +343,18 @@ pub fn listen(
         elapsed: Duration::ZERO,
     };
     let start = Instant::now();
-    let mut next_frame = start;
-    let recv = |what: &ServiceName, e: &dyn core::fmt::Debug| anyhow!("receiving {what}: {e:?}");
+    let mut next_picture = start;
     let mut task_ended = false;
     while !task_ended && node.wait(POLL).is_ok() {
-        while let Some(s) = state.receive().map_err(|e| recv(names.arm_state(), &e))? {
-            if s.validate().is_err() {
-                seen.invalid += 1;
-            } else if seen.recorded.joints.len() < MAX_JOINT_ROWS {
-                seen.recorded.push_state(&s);
-            } else {
-                seen.not_kept += 1;
-            }
-        }
-        while let Some(s) = task.receive().map_err(|e| recv(names.task_status(), &e))? {
-            if s.validate().is_err() {
-                seen.invalid += 1;
-            } else {
-                seen.recorded.push_task(&s);
-                task_ended |=
-                    until_task_end && matches!(s.step(), Ok(TaskStep::Done | TaskStep::Failed));
-            }
-        }
-        while let Some(s) = blocks
-            .receive()
-            .map_err(|e| recv(names.vision_blocks(), &e))?
-        {
-            if s.validate().is_err() {
-                seen.invalid += 1;
-            } else {
-                seen.last_blocks = Some(*s);
-            }
-        }
-        if (task_ended || Instant::now() >= next_frame)
-            && let Some(f) = frames
-                .receive()
-                .map_err(|e| recv(names.camera_frame(), &e))?
-        {
-            next_frame = Instant::now() + FRAME_EVERY;
-            if f.validate().is_err() {
-                seen.invalid += 1;
-            } else {
-                if seen.first_frame.is_none() {
-                    copy_frame(&mut seen.first_frame, &f);
-                }
-                copy_frame(&mut seen.last_frame, &f);
-            }
-        }
+        task_ended = poll_samples(&ports, names, &mut how, &mut seen)?;
+        poll_frames(
+            &ports,
+            names,
+            &mut how,
+            &mut seen,
+            &mut next_picture,
+            task_ended,
+        )?;
     }
     seen.elapsed = start.elapsed();
     Ok(seen)

@@ -17,16 +17,22 @@
 //!   --overlay` draws them. The boxes are the blocks' top faces projected with `--calib FILE`,
 //!   or else with an automatic calibration from the first frame recorded (as `block_detector
 //!   --auto-calibrate` does); if neither is to be had, squares mark the detected centres.
+//!
+//! With `--mcap FILE` (beside `--out`, or alone) it also subscribes to `arm/status` and
+//! `sim/truth`, takes every camera frame, and writes the MCAP of [`crate::mcap`] on a thread
+//! of its own ([`mcap_tap`]).
 
-mod data;
+pub(crate) mod data;
 mod listen;
+pub mod mcap_tap;
 mod pictures;
 
+use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, anyhow};
-use clap::Args;
+use clap::{ArgGroup, Args};
 use shared_types::services::ServiceNames;
 use vision::Calibration;
 
@@ -34,12 +40,30 @@ pub use data::{JOINTS_HEADER, JointRow, Recorded, TASK_HEADER, TaskRow};
 
 use crate::{CliError, load_config};
 
-/// Arguments of `rexarm record`.
+/// Arguments of `rexarm record` (at least one of `--out` and `--mcap`).
 #[derive(Debug, Args)]
+#[command(group(ArgGroup::new("output").required(true).multiple(true).args(["out", "mcap"])))]
 pub struct RecordArgs {
-    /// Directory to write the files into (created if missing).
+    /// Directory to write the CSV files and pictures into (created if missing).
     #[arg(long)]
-    pub out: PathBuf,
+    pub out: Option<PathBuf>,
+    /// Write an MCAP file for Foxglove and `rexarm replay`: every sample raw and as Foxglove
+    /// JSON, camera frames as JPEG, detections on the image and in 3D, the arm's frames.
+    #[arg(long, value_name = "FILE")]
+    pub mcap: Option<PathBuf>,
+    /// Camera frames a second kept in the MCAP as JPEG (`/camera/rgb`); 0 for none.
+    #[arg(long, default_value_t = 10.0, value_name = "HZ")]
+    pub mcap_frame_hz: f64,
+    /// Camera frames a second kept raw (`/raw/camera/frame`, 1.5 MB each, what `replay`
+    /// gives the block detector); 0 for none.
+    #[arg(long, default_value_t = 2.0, value_name = "HZ")]
+    pub mcap_raw_frame_hz: f64,
+    /// Arm frame transforms (`/tf`) a second in the MCAP, from `arm/state`'s 1 kHz.
+    #[arg(long, default_value_t = 50.0, value_name = "HZ")]
+    pub mcap_tf_hz: f64,
+    /// JPEG quality of the MCAP's `/camera/rgb`, 1 ..= 100.
+    #[arg(long, default_value_t = 80, value_parser = clap::value_parser!(u8).range(1..=100))]
+    pub jpeg_quality: u8,
     /// iceoryx2 service namespace of the set to record.
     #[arg(long, env = "REXARM_NAMESPACE", default_value = ServiceNames::DEFAULT_NAMESPACE)]
     pub namespace: String,
@@ -99,6 +123,44 @@ fn drawing_calibration(
     (None, why)
 }
 
+/// The MCAP's settings, recorded in its `rexarm` metadata too.
+fn mcap_options(
+    cell: &rt_config::CellConfig,
+    config: &Path,
+    args: &RecordArgs,
+    calibration: Option<Calibration>,
+) -> crate::mcap::RecorderOptions {
+    let metadata = BTreeMap::from([
+        (
+            "rexarm_version".to_owned(),
+            env!("CARGO_PKG_VERSION").to_owned(),
+        ),
+        ("namespace".to_owned(), args.namespace.clone()),
+        ("config".to_owned(), config.display().to_string()),
+        ("jpeg_frame_hz".to_owned(), args.mcap_frame_hz.to_string()),
+        (
+            "raw_frame_hz".to_owned(),
+            args.mcap_raw_frame_hz.to_string(),
+        ),
+        ("tf_hz".to_owned(), args.mcap_tf_hz.to_string()),
+        ("jpeg_quality".to_owned(), args.jpeg_quality.to_string()),
+        (
+            "annotations".to_owned(),
+            calibration.as_ref().map_or_else(
+                || "squares at the detected centres (no --calib)".to_owned(),
+                |c| format!("top faces projected with {}", c.describe()),
+            ),
+        ),
+    ]);
+    crate::mcap::RecorderOptions {
+        arm: cell.arm().clone(),
+        block_size_mm: cell.blocks().size_mm,
+        transforms_hz: args.mcap_tf_hz,
+        calibration,
+        metadata,
+    }
+}
+
 /// `rexarm record`.
 pub fn record(config: &Path, args: &RecordArgs) -> Result<String, CliError> {
     let cell = load_config(config)?;
@@ -110,22 +172,71 @@ pub fn record(config: &Path, args: &RecordArgs) -> Result<String, CliError> {
         ),
         None => None,
     };
-    writable_dir(&args.out)?;
+    for (flag, hz) in [
+        ("--mcap-frame-hz", args.mcap_frame_hz),
+        ("--mcap-raw-frame-hz", args.mcap_raw_frame_hz),
+        ("--mcap-tf-hz", args.mcap_tf_hz),
+    ] {
+        if !(0.0..=1000.0).contains(&hz) {
+            return Err(anyhow!("{flag} {hz}: outside 0 ..= 1000").into());
+        }
+    }
+    if let Some(out) = &args.out {
+        writable_dir(out)?;
+    }
+    let mut tap = match &args.mcap {
+        Some(path) => Some(mcap_tap::Tap::start(
+            path,
+            mcap_options(&cell, config, args, preset.clone()),
+            &mcap_tap::FrameRates {
+                raw_hz: args.mcap_raw_frame_hz,
+                jpeg_hz: args.mcap_frame_hz,
+                jpeg_quality: args.jpeg_quality,
+            },
+        )?),
+        None => None,
+    };
+    let into: Vec<String> = [&args.out, &args.mcap]
+        .into_iter()
+        .flatten()
+        .map(|p| p.display().to_string())
+        .collect();
     let period_ns = u64::from(cell.realtime().period_us) * 1000;
-    let seen = listen::listen(
-        &names,
-        period_ns,
-        &args.out.display().to_string(),
-        args.until_task_end,
-    )?;
+    let how = listen::Listen {
+        into: into.join(" and "),
+        until_task_end: args.until_task_end,
+        keep_rows: args.out.is_some(),
+        tap: tap.as_mut(),
+    };
+    let seen = listen::listen(&names, period_ns, how);
+    let mcap_text = tap.map(mcap_tap::Tap::finish).transpose();
+    let (seen, mcap_text) = (seen?, mcap_text?);
+    let r = &seen.recorded;
     eprintln!(
         "rexarm record: stopping after {:.1} s: {} arm states, {} task changes; writing {}",
         seen.elapsed.as_secs_f64(),
-        seen.recorded.joints.len(),
-        seen.recorded.task.len(),
-        args.out.display()
+        r.tracker.samples,
+        r.task.len(),
+        into.join(" and ")
     );
-    finish(&cell, &args.out, preset, &seen).map_err(CliError::Input)
+    let mut text = match &args.out {
+        Some(out) => finish(&cell, out, preset, &seen)?,
+        None => format!(
+            "recorded {:.1} s: {} arm states ({} lost between polls, {} invalid), {} task changes",
+            seen.elapsed.as_secs_f64(),
+            r.tracker.samples,
+            r.tracker.lost_samples,
+            seen.invalid,
+            r.task.len()
+        ),
+    };
+    if let Some(m) = mcap_text {
+        text = format!("{text}\n{m}");
+    }
+    if r.tracker.samples == 0 {
+        return Err(anyhow!("{text}\nnothing was published on arm/state while recording").into());
+    }
+    Ok(text)
 }
 
 /// Writes every file of a recording and says what was written.
@@ -208,10 +319,5 @@ fn finish(
             ""
         }
     );
-    if r.joints.is_empty() {
-        return Err(anyhow!(
-            "{text}\nnothing was published on arm/state while recording"
-        ));
-    }
     Ok(text)
 }

@@ -1,0 +1,244 @@
+//! `rexarm record --mcap FILE`: the polling loop hands each sample to a writer thread, which
+//! encodes the JPEGs and the JSON and writes the file, so the loop that drains `arm/state`
+//! every 2 ms never waits on OpenCV, zstd or the disk.
+//!
+//! Frames travel in a small pool of boxes: when the writer is behind and no box is free, the
+//! frame is left out of the file and counted, never queued without bound.
+
+use std::fs::File;
+use std::io::BufWriter;
+use std::path::{Path, PathBuf};
+use std::thread::JoinHandle;
+
+use anyhow::{Context, anyhow};
+use crossbeam::channel::{self, Receiver, Sender, TrySendError};
+use opencv::core::{Mat, Vector};
+use opencv::imgcodecs;
+use opencv::prelude::*;
+use shared_types::{
+    ArmStateV1, ArmStatusV2, BlockDetectionsV1, CameraFrameV1, FRAME_HEIGHT, FrameSource,
+    TaskStatusV1,
+};
+
+use crate::mcap::{Decimator, McapRecorder, RecorderOptions, WriteStats};
+
+/// Frames in flight between the loop and the writer (1.5 MB each).
+pub const FRAME_POOL: usize = 4;
+/// Samples queued for the writer at most (about 20 s of the set's traffic).
+pub const QUEUE: usize = 1 << 15;
+
+/// One sample for the writer.
+#[derive(Debug)]
+pub enum Item {
+    /// `arm/state`.
+    State(Box<ArmStateV1>),
+    /// `arm/status`.
+    Status(Box<ArmStatusV2>),
+    /// `task/status`.
+    Task(Box<TaskStatusV1>),
+    /// `vision/blocks`.
+    Blocks(Box<BlockDetectionsV1>),
+    /// `sim/truth`.
+    Truth(Box<BlockDetectionsV1>),
+    /// `camera/frame`, in a box of the pool: whether to keep it raw, whether as a JPEG.
+    Frame(Box<CameraFrameV1>, bool, bool),
+}
+
+/// How many camera frames a second go into the file.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FrameRates {
+    /// Raw frames (`/raw/camera/frame`, what a replay publishes), at most.
+    pub raw_hz: f64,
+    /// JPEG frames (`/camera/rgb`), at most.
+    pub jpeg_hz: f64,
+    /// Their JPEG quality, 1 ..= 100.
+    pub jpeg_quality: u8,
+}
+
+/// What the writer thread reports at the end.
+#[derive(Debug)]
+pub struct WriterReport {
+    /// Per channel.
+    pub stats: WriteStats,
+    /// Frames whose JPEG failed (written raw only).
+    pub jpeg_failures: u64,
+}
+
+/// How the loop feeds the writer.
+#[derive(Debug)]
+pub struct Tap {
+    path: PathBuf,
+    tx: Option<Sender<Item>>,
+    pool: Receiver<Box<CameraFrameV1>>,
+    raw_frames: Decimator,
+    images: Decimator,
+    writer: Option<JoinHandle<anyhow::Result<WriterReport>>>,
+    /// Frames left out because every box was in use.
+    pub frames_dropped: u64,
+    /// Samples not written because the queue was full or the writer had stopped.
+    pub lost: u64,
+}
+
+/// Encodes RGB bytes as a JPEG of `quality` (OpenCV, which wants BGR).
+pub fn jpeg(rgb: &[u8], quality: u8, scratch: &mut Vec<u8>) -> Result<Vec<u8>, String> {
+    scratch.clear();
+    scratch.extend(rgb.chunks_exact(3).flat_map(|p| [p[2], p[1], p[0]]));
+    let cv = |what: &str, e: opencv::Error| format!("{what}: {e}");
+    let flat = Mat::from_slice(scratch).map_err(|e| cv("Mat::from_slice", e))?;
+    let bgr = flat
+        .reshape(3, FRAME_HEIGHT as i32)
+        .map_err(|e| cv("Mat::reshape", e))?
+        .try_clone()
+        .map_err(|e| cv("Mat::clone", e))?;
+    let mut out = Vector::<u8>::new();
+    let params = Vector::<i32>::from_slice(&[imgcodecs::IMWRITE_JPEG_QUALITY, i32::from(quality)]);
+    match imgcodecs::imencode(".jpg", &bgr, &mut out, &params) {
+        Ok(true) => Ok(out.to_vec()),
+        Ok(false) => Err("imencode: OpenCV could not encode the image".to_owned()),
+        Err(e) => Err(cv("imencode", e)),
+    }
+}
+
+fn write_all(
+    mut recorder: McapRecorder<BufWriter<File>>,
+    rx: &Receiver<Item>,
+    pool: &Sender<Box<CameraFrameV1>>,
+    jpeg_quality: u8,
+) -> anyhow::Result<WriterReport> {
+    let mut scratch = Vec::new();
+    let mut jpeg_failures = 0;
+    for item in rx {
+        match item {
+            Item::State(s) => recorder.arm_state(&s)?,
+            Item::Status(s) => recorder.arm_status(&s)?,
+            Item::Task(s) => recorder.task_status(&s)?,
+            Item::Blocks(d) => recorder.detections(&d)?,
+            Item::Truth(d) => recorder.truth(&d)?,
+            Item::Frame(f, raw, as_jpeg) => {
+                let image = as_jpeg.then(|| jpeg(&f.rgb, jpeg_quality, &mut scratch));
+                jpeg_failures += u64::from(matches!(image, Some(Err(_))));
+                let image = image.and_then(Result::ok);
+                recorder.frame(&f, raw, image.as_deref())?;
+                // The loop may have finished and dropped the pool: the box is then freed here.
+                let _ = pool.try_send(f);
+            }
+        }
+    }
+    let (stats, _) = recorder.finish()?;
+    Ok(WriterReport {
+        stats,
+        jpeg_failures,
+    })
+}
+
+impl Tap {
+    /// Creates `path` and starts the writer (the file's header and channels are written now, so
+    /// an unwritable path fails before anything is subscribed).
+    pub fn start(
+        path: &Path,
+        options: RecorderOptions,
+        rates: &FrameRates,
+    ) -> anyhow::Result<Self> {
+        let jpeg_quality = rates.jpeg_quality;
+        let file = File::create(path)
+            .with_context(|| format!("--mcap {}: cannot create the file", path.display()))?;
+        let recorder = McapRecorder::new(BufWriter::new(file), options)
+            .with_context(|| format!("--mcap {}", path.display()))?;
+        let (tx, rx) = channel::bounded(QUEUE);
+        let (pool_tx, pool) = channel::bounded(FRAME_POOL);
+        for _ in 0..FRAME_POOL {
+            let _ = pool_tx.try_send(CameraFrameV1::new_boxed(0, 0, FrameSource::VirtualCell));
+        }
+        let writer = std::thread::Builder::new()
+            .name("mcap-writer".to_owned())
+            .spawn(move || write_all(recorder, &rx, &pool_tx, jpeg_quality))
+            .context("starting the MCAP writer thread")?;
+        Ok(Self {
+            path: path.to_owned(),
+            tx: Some(tx),
+            pool,
+            raw_frames: Decimator::at_hz(rates.raw_hz),
+            images: Decimator::at_hz(rates.jpeg_hz),
+            writer: Some(writer),
+            frames_dropped: 0,
+            lost: 0,
+        })
+    }
+
+    /// Queues one sample (counted as lost when it cannot be).
+    pub fn send(&mut self, item: Item) {
+        let sent = self.tx.as_ref().map(|tx| tx.try_send(item));
+        if !matches!(sent, Some(Ok(()))) {
+            self.lost += 1;
+        }
+    }
+
+    /// Takes a frame if a frame rate keeps it and a box is free.
+    pub fn frame(&mut self, f: &CameraFrameV1) {
+        let raw = self.raw_frames.take(f.stamp_ns);
+        let image = self.images.take(f.stamp_ns);
+        if !raw && !image {
+            return;
+        }
+        let Ok(mut dst) = self.pool.try_recv() else {
+            self.frames_dropped += 1;
+            return;
+        };
+        dst.seq = f.seq;
+        dst.stamp_ns = f.stamp_ns;
+        dst.width = f.width;
+        dst.height = f.height;
+        dst.source = f.source;
+        dst.pad = f.pad;
+        dst.rgb.copy_from_slice(&f.rgb);
+        dst.depth_raw.copy_from_slice(&f.depth_raw);
+        match self
+            .tx
+            .as_ref()
+            .map(|tx| tx.try_send(Item::Frame(dst, raw, image)))
+        {
+            Some(Ok(())) => {}
+            Some(Err(TrySendError::Full(_) | TrySendError::Disconnected(_))) | None => {
+                self.lost += 1;
+            }
+        }
+    }
+
+    /// Closes the queue, lets the writer write what is queued and finish the file, and says
+    /// what the file holds.
+    pub fn finish(mut self) -> anyhow::Result<String> {
+        drop(self.tx.take());
+        let report = self
+            .writer
+            .take()
+            .ok_or_else(|| anyhow!("the MCAP writer was already joined"))?
+            .join()
+            .map_err(|_| anyhow!("the MCAP writer thread panicked"))?
+            .with_context(|| format!("--mcap {}", self.path.display()))?;
+        let bytes = std::fs::metadata(&self.path).map_or(0, |m| m.len());
+        let total: u64 = report.stats.channels.iter().map(|c| c.messages).sum();
+        let per: Vec<String> = report
+            .stats
+            .channels
+            .iter()
+            .map(|c| {
+                let mb = c.bytes as f64 / 1e6;
+                if mb >= 0.1 {
+                    format!("{} {} ({mb:.1} MB)", c.topic, c.messages)
+                } else {
+                    format!("{} {}", c.topic, c.messages)
+                }
+            })
+            .collect();
+        Ok(format!(
+            "mcap {}: {:.1} MB, {total} messages (before compression: {}); {} frames left out (writer behind), {} samples lost (queue), {} JPEG failures, {} stamps older than their channel's last",
+            self.path.display(),
+            bytes as f64 / 1e6,
+            per.join(", "),
+            self.frames_dropped,
+            self.lost,
+            report.jpeg_failures,
+            report.stats.clamped
+        ))
+    }
+}

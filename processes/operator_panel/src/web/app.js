@@ -216,7 +216,14 @@ $("depth").onmousemove = pointer("depth");
 
 function connect() {
   const es = new EventSource(withToken("/api/events"));
-  es.addEventListener("telemetry", (e) => { $("link").textContent = "events: live"; $("link").className = "up"; render(JSON.parse(e.data)); });
+  es.addEventListener("telemetry", (e) => {
+    const t = JSON.parse(e.data), link = $("link");
+    link.textContent = "events: live"; link.className = "up";
+    render(t);
+    // For the page test (tests/tests/panel_page.rs): how many events were rendered, the newest seq.
+    link.dataset.events = Number(link.dataset.events || 0) + 1;
+    link.dataset.seq = t.seq;
+  });
   es.onerror = () => { $("link").textContent = "events: down (commands still work)"; $("link").className = "down"; };
 }
 

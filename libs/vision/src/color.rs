@@ -1,11 +1,16 @@
 //! Block colour classification: a Gaussian mixture per colour, learned from labelled samples (not the
 //! seed's dominant-channel rule, which confused pink and red), over features that separate the
-//! light from the paint: the natural log of the luminance and the chromaticity in linear light
-//! ([`features`]). A change of exposure moves a sample along the first axis only, so a class's
-//! spread in brightness (the training replays each sample from half to twice as bright) never
-//! widens it into its neighbours' hues, as it did in CIE L*a*b*, where a* and b* scale with the
-//! lightness: a dim, warm-lit violet block read as pink there. Glare (a wash toward white) is
-//! the other way a colour moves; each colour is a mixture of one Gaussian per level of it.
+//! light from the paint: each face's reading divided by the board's white beside it
+//! ([`crate::white`]: the exposure, the light's gradient and colour drop out), then the natural
+//! log of the luminance and the chromaticity in linear light ([`features`]). A change of
+//! exposure moves a sample along the first axis only, so a class's spread in brightness (the
+//! training replays each sample from half to twice as bright) never widens it into its
+//! neighbours' hues, as it did in CIE L*a*b*, where a* and b* scale with the lightness. Glare
+//! (a wash toward white) is the other way a colour moves; each colour is a mixture of one
+//! Gaussian per level of it. Each labelled block is also replayed with the spread of paint
+//! between cubes ([`crate::spread`]), so a colour labelled on one cube is not taken for that
+//! cube's exact paint: before both, a violet labelled once in a dim spot read as pink (a washed
+//! pink's Gaussian) in a bright one, 2 to 3 % of the violets of `rexarm eval detect`.
 
 use std::path::Path;
 
@@ -14,20 +19,12 @@ use serde::{Deserialize, Serialize};
 use shared_types::BlockColor;
 
 use crate::error::VisionError;
+use crate::white::linear;
 
-/// The version of the colour-model file format (2: mixtures over [`features`]; 1 was one
-/// Gaussian per colour in CIE L*a*b*).
-pub const COLOR_MODEL_VERSION: u32 = 2;
-
-/// sRGB byte to linear light, 0 ..= 1.
-fn linear(c: u8) -> f64 {
-    let c = f64::from(c) / 255.0;
-    if c <= 0.04045 {
-        c / 12.92
-    } else {
-        ((c + 0.055) / 1.055).powf(2.4)
-    }
-}
+/// The version of the colour-model file format (3: mixtures over [`features`] relative to the
+/// board's white next to each face; 2 was the same over the absolute reading, 1 one Gaussian
+/// per colour in CIE L*a*b*).
+pub const COLOR_MODEL_VERSION: u32 = 3;
 
 /// Linear light (clamped to 0 ..= 1) to an sRGB byte.
 fn encode(l: f64) -> u8 {
@@ -43,11 +40,13 @@ fn encode(l: f64) -> u8 {
 /// The darkest luminance the features tell apart (a 1-level sRGB grey is 3e-4).
 const MIN_LUMINANCE: f64 = 1e-3;
 
-/// The classifier's features of an sRGB sample: `ln Y` (Y the luminance, linear light, floored
-/// at [`MIN_LUMINANCE`]) and the chromaticity `r / (r + g + b)`, `g / (r + g + b)` in linear
-/// light (a third each for a grey, and for black).
-pub fn features(rgb: [u8; 3]) -> [f64; 3] {
-    let (r, g, b) = (linear(rgb[0]), linear(rgb[1]), linear(rgb[2]));
+/// The classifier's features of an sRGB sample seen under the light `white` (the board's white
+/// next to it, linear light per channel: [`crate::white::WhiteReader`]; [`crate::white::NO_WHITE`] for the
+/// absolute reading): each channel in linear light divided by the white's, then `ln Y` (Y the
+/// luminance, floored at [`MIN_LUMINANCE`]; 0 for the board itself) and the chromaticity
+/// `r / (r + g + b)`, `g / (r + g + b)` (a third each for a grey, and for black).
+pub fn features(rgb: [u8; 3], white: [f64; 3]) -> [f64; 3] {
+    let [r, g, b] = [0, 1, 2].map(|c| linear(rgb[c]) / white[c]);
     let y = 0.212_672_9 * r + 0.715_152_2 * g + 0.072_175 * b;
     let sum = r + g + b;
     let (cr, cg) = if sum > 3.0 * MIN_LUMINANCE {
@@ -123,6 +122,8 @@ pub struct LabelledFeatures {
     pub color: BlockColor,
     /// RGB of the pixels sampled on it.
     pub rgb: Vec<[u8; 3]>,
+    /// The board's white next to it (linear light per channel, [`crate::white::WhiteReader`]).
+    pub white: [f64; 3],
 }
 
 /// Exposure gains (in linear light) the training samples are replayed at, so each class learns
@@ -134,10 +135,16 @@ const WHITE_MIX: [f64; 4] = [0.0, 0.25, 0.5, 0.75];
 /// White-balance tints (red, blue factors) the samples are replayed at.
 const TINTS: [(f64, f64); 3] = [(1.0, 1.0), (1.07, 0.93), (0.93, 1.07)];
 
-/// The [`features`] of an RGB sample under every exposure gain and tint of the augmentation,
+/// The [`features`] of an RGB sample seen under `white`, its paint changed by the factors
+/// `paint` (linear light), replayed under every exposure gain and tint of the augmentation,
 /// mixed with white by `mix`.
-fn augmented_features(rgb: [u8; 3], mix: f64) -> impl Iterator<Item = [f64; 3]> {
-    let (r, g, b) = (linear(rgb[0]), linear(rgb[1]), linear(rgb[2]));
+fn augmented_features(
+    rgb: [u8; 3],
+    mix: f64,
+    white: [f64; 3],
+    paint: [f64; 3],
+) -> impl Iterator<Item = [f64; 3]> {
+    let [r, g, b] = [0, 1, 2].map(|c| linear(rgb[c]) * paint[c]);
     GAINS.into_iter().flat_map(move |gain| {
         TINTS.into_iter().map(move |(tr, tb)| {
             let px = [
@@ -145,7 +152,10 @@ fn augmented_features(rgb: [u8; 3], mix: f64) -> impl Iterator<Item = [f64; 3]> 
                 encode(g * gain),
                 encode(b * gain * tb),
             ];
-            features(px.map(|c| (f64::from(c) + mix * (255.0 - f64::from(c))).round() as u8))
+            features(
+                px.map(|c| (f64::from(c) + mix * (255.0 - f64::from(c))).round() as u8),
+                white,
+            )
         })
     })
 }
@@ -186,12 +196,19 @@ impl ColorModel {
         created_utc: String,
         sources: Vec<String>,
     ) -> Result<Self, VisionError> {
+        let replays = crate::spread::paint_replays(samples);
         let mut classes = Vec::new();
         for color in BlockColor::ALL {
-            let rgb: Vec<[u8; 3]> = samples
+            // Each pixel with its block's white and each of its block's paint replays.
+            let rgb: Vec<([u8; 3], [f64; 3], [f64; 3])> = samples
                 .iter()
-                .filter(|s| s.color == color)
-                .flat_map(|s| s.rgb.iter().copied())
+                .zip(&replays.per_sample)
+                .filter(|(s, _)| s.color == color)
+                .flat_map(|(s, paints)| {
+                    s.rgb
+                        .iter()
+                        .flat_map(move |&c| paints.iter().map(move |&p| (c, s.white, p)))
+                })
                 .collect();
             if rgb.is_empty() {
                 return Err(VisionError::Fit {
@@ -204,7 +221,7 @@ impl ColorModel {
                 .map(|&mix| {
                     let pts: Vec<[f64; 3]> = rgb
                         .iter()
-                        .flat_map(|&c| augmented_features(c, mix))
+                        .flat_map(|&(c, white, paint)| augmented_features(c, mix, white, paint))
                         .collect();
                     fit_gaussian(&pts)
                 })
@@ -302,7 +319,7 @@ impl ColorModel {
     pub fn to_toml(&self) -> Result<String, String> {
         let body = toml::to_string(&self.file).map_err(|e| e.to_string())?;
         Ok(format!(
-            "# rexarm block colour model (a Gaussian mixture per colour over ln Y and linear chromaticity,\n# one Gaussian per level of glare), written by `rexarm calibrate colors`.\n{body}"
+            "# rexarm block colour model (a Gaussian mixture per colour over ln Y and linear chromaticity\n# relative to the board's white beside each face, one Gaussian per level of glare), written by\n# `rexarm calibrate colors`.\n{body}"
         ))
     }
 
@@ -314,14 +331,30 @@ impl ColorModel {
     /// The most likely colour of a sample's [`features`] and its posterior probability (equal
     /// priors).
     pub fn classify(&self, features: [f64; 3]) -> (BlockColor, f64) {
-        let x = Vector3::from(features);
+        self.classify_dimmed(features, 0.0)
+    }
+
+    /// As [`classify`](Self::classify), for a sample whose white is known only as a lower bound
+    /// (the board beside it clipped): the light may be up to `max_ln` brighter (in `ln Y`) than
+    /// the white says, so each colour is scored at its likeliest `ln Y` in
+    /// `features[0] - max_ln ..= features[0]`.
+    pub fn classify_dimmed(&self, features: [f64; 3], max_ln: f64) -> (BlockColor, f64) {
         // At most eight classes: `from_file` takes each colour once.
         let mut scores = [f64::NEG_INFINITY; 8];
-        for (score, mixture) in scores.iter_mut().zip(&self.mixtures) {
-            *score = log_sum_exp(mixture.iter().map(|k| {
-                let d = x - k.mean;
-                k.log_norm - 0.5 * (d.transpose() * k.inv_cov * d)[(0, 0)]
-            }));
+        let steps = (max_ln.max(0.0) / DIM_STEP).ceil() as usize;
+        for k in 0..=steps {
+            let x = Vector3::new(
+                features[0] - (k as f64 * DIM_STEP).min(max_ln.max(0.0)),
+                features[1],
+                features[2],
+            );
+            for (score, mixture) in scores.iter_mut().zip(&self.mixtures) {
+                let s = log_sum_exp(mixture.iter().map(|c| {
+                    let d = x - c.mean;
+                    c.log_norm - 0.5 * (d.transpose() * c.inv_cov * d)[(0, 0)]
+                }));
+                *score = score.max(s);
+            }
         }
         let (best, top) =
             scores
@@ -336,6 +369,10 @@ impl ColorModel {
         (self.colors[best], 1.0 / total.max(1.0))
     }
 }
+
+/// The grid step of [`ColorModel::classify_dimmed`] in `ln Y` (the classes' spread in `ln Y` is
+/// 0.3 or more).
+const DIM_STEP: f64 = 0.1;
 
 /// `ln Σ exp(x)` in one pass, without overflow.
 fn log_sum_exp(xs: impl Iterator<Item = f64>) -> f64 {
@@ -355,26 +392,43 @@ fn log_sum_exp(xs: impl Iterator<Item = f64>) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::white::NO_WHITE;
 
     #[test]
     fn features_separate_the_light_from_the_paint() {
-        let grey = features([128, 128, 128]);
+        let grey = features([128, 128, 128], NO_WHITE);
         assert!((grey[1] - 1.0 / 3.0).abs() < 1e-12 && (grey[2] - 1.0 / 3.0).abs() < 1e-12);
         assert_eq!(
-            features([0, 0, 0]),
+            features([0, 0, 0], NO_WHITE),
             [MIN_LUMINANCE.ln(), 1.0 / 3.0, 1.0 / 3.0]
         );
-        let white = features([255, 255, 255]);
+        let white = features([255, 255, 255], NO_WHITE);
         assert!(white[0].abs() < 1e-6, "{white:?}");
         // Half the light (in linear terms) moves ln Y by ln 2 and leaves the chromaticity.
-        let bright = features([200, 120, 60]);
+        let bright = features([200, 120, 60], NO_WHITE);
         let dim = |c: u8| encode(linear(c) / 2.0);
-        let half = features([dim(200), dim(120), dim(60)]);
+        let half = features([dim(200), dim(120), dim(60)], NO_WHITE);
         assert!(
             (bright[0] - half[0] - 2f64.ln()).abs() < 0.02,
             "{bright:?} {half:?}"
         );
         assert!((bright[1] - half[1]).abs() < 0.005 && (bright[2] - half[2]).abs() < 0.005);
+        // Relative to the board beside it, the light's level and colour drop out: the board
+        // reads as (0, 1/3, 1/3), and a face under a dimmer, warmer light reads as before.
+        let board = [217, 209, 210];
+        let b = features(board, crate::white::white_of_reading(board));
+        assert!(
+            b[0].abs() < 1e-6 && (b[1] - 1.0 / 3.0).abs() < 1e-9,
+            "{b:?}"
+        );
+        let light = [0.6, 0.5, 0.42];
+        let lit = |px: [u8; 3]| [0, 1, 2].map(|c| encode(linear(px[c]) * light[c]));
+        let face = [132, 83, 116];
+        let a = features(face, crate::white::white_of_reading(board));
+        let w = features(lit(face), crate::white::white_of_reading(lit(board)));
+        for (x, y) in a.iter().zip(w) {
+            assert!((x - y).abs() < 0.02, "{a:?} {w:?}");
+        }
     }
 
     /// The eight colours as one real frame reads them (ex4, labelled clean faces).
@@ -396,6 +450,7 @@ mod tests {
                 rgb: (0..9)
                     .map(|k| rgb.map(|v| v.saturating_add(k % 3).saturating_sub(k / 3)))
                     .collect(),
+                white: NO_WHITE,
             })
             .collect();
         ColorModel::train(&samples, "t".into(), vec![]).expect("train")
@@ -415,7 +470,7 @@ mod tests {
             ([254, 254, 189], BlockColor::Yellow),
             ([230, 120, 150], BlockColor::Pink),
         ] {
-            let (got, p) = model.classify(features(rgb));
+            let (got, p) = model.classify(features(rgb, NO_WHITE));
             assert_eq!(got, want, "{rgb:?}: {p}");
         }
     }
@@ -459,11 +514,12 @@ mod tests {
                         rgb.map(|v| (f64::from(v) * s).min(255.0) as u8)
                     })
                     .collect(),
+                white: NO_WHITE,
             })
             .collect();
         let model = ColorModel::train(&samples, "t".into(), vec![]).expect("train");
         for (c, rgb) in base {
-            let (got, p) = model.classify(features(rgb));
+            let (got, p) = model.classify(features(rgb, NO_WHITE));
             assert_eq!(got, c);
             assert!(p > 0.5);
         }

@@ -27,6 +27,7 @@ use crate::calibration::Calibration;
 use crate::color::{ColorModel, features};
 use crate::error::{CvContext, VisionError};
 use crate::frame::{FrameRef, HEIGHT, NO_DEPTH, PIXELS, WIDTH};
+use crate::white::{WhiteReader, slack_ln};
 
 /// Highest layer reported (eight blocks stacked).
 pub const MAX_LAYER: u8 = 8;
@@ -193,6 +194,8 @@ pub struct Detector {
     parent: Vec<u32>,
     regions: Vec<Region>,
     points: Vector<Point2f>,
+    /// Reads the board's white next to each face.
+    white: WhiteReader,
     /// The rightmost depth column with any reading in the last frame (a Kinect v1's last
     /// columns never hold data).
     last_valid_u: usize,
@@ -209,6 +212,7 @@ impl Detector {
             parent: Vec::with_capacity(4096),
             regions: Vec::with_capacity(1024),
             points: Vector::new(),
+            white: WhiteReader::new(),
             last_valid_u: WIDTH - 1,
         }
     }
@@ -232,6 +236,7 @@ impl Detector {
         params: &DetectParams,
     ) -> Result<Vec<Block>, VisionError> {
         params.check()?;
+        self.white.new_frame();
         let valid = self.layers_of(frame, cal, params);
         if valid == 0 {
             return Err(VisionError::NoDepth {
@@ -629,7 +634,7 @@ impl Detector {
     }
 
     fn classify_face(
-        &self,
+        &mut self,
         frame: FrameRef<'_>,
         centre: (f64, f64),
         corners: &[(f64, f64); 4],
@@ -659,7 +664,9 @@ impl Detector {
         r.sort_unstable();
         g.sort_unstable();
         b.sort_unstable();
-        self.colors.classify(features([r[12], g[12], b[12]]))
+        let white = self.white.at(frame, centre);
+        self.colors
+            .classify_dimmed(features([r[12], g[12], b[12]], white), slack_ln(white))
     }
 }
 

@@ -115,7 +115,8 @@ pub fn sample_block(
             }
         }
     }
-    Ok(LabelledFeatures { color, rgb })
+    let white = crate::white::WhiteReader::new().at(frame, (block.u_px, block.v_px));
+    Ok(LabelledFeatures { color, rgb, white })
 }
 
 /// How detections compare with labels.

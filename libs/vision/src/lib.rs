@@ -24,6 +24,8 @@ pub mod intrinsic;
 pub mod labels;
 pub mod overlay;
 pub mod parallax;
+pub mod spread;
+pub mod white;
 
 pub use calibration::{Calibration, CalibrationFile};
 pub use camera::{Intrinsics, Pose};

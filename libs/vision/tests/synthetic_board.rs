@@ -200,6 +200,7 @@ fn drawn_blocks_are_found_where_they_are() {
         .map(|(c, rgb)| vision::color::LabelledFeatures {
             color: *c,
             rgb: vec![rgb; 4],
+            white: vision::white::white_of_reading([205, 205, 201]),
         })
         .collect();
     let model = vision::ColorModel::train(&samples, "t".into(), vec![]).expect("model");
@@ -250,6 +251,7 @@ fn blocks_under_the_arms_links_are_masked() {
         .map(|c| vision::color::LabelledFeatures {
             color: *c,
             rgb: vec![[c.code() * 30, 100, 200 - c.code() * 20]; 2],
+            white: vision::white::white_of_reading([205, 205, 201]),
         })
         .collect();
     let mut det =
@@ -307,6 +309,7 @@ fn two_blocks_touching_side_by_side_are_two_blocks() {
         .map(|(c, rgb)| vision::color::LabelledFeatures {
             color: *c,
             rgb: vec![rgb; 4],
+            white: vision::white::white_of_reading([205, 205, 201]),
         })
         .collect();
     let mut det =

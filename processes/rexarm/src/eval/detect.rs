@@ -2,10 +2,13 @@
 //! scenes rendered, detected and scored against their truth. No clock and no I/O: progress goes
 //! to a callback, the result is a value.
 
+use std::fmt::Write as _;
+
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use render::{CellGeometry, Renderer, Rig, Scene, SceneOptions};
 use serde::Serialize;
+use shared_types::BlockColor;
 use vision::{ArmState, Calibration, DetectParams, Detector, FrameRef};
 
 use super::EvalError;
@@ -87,6 +90,68 @@ pub struct RigReport {
     pub parallax_px_per_raw: [f64; 2],
     /// This camera's metrics.
     pub metrics: Metrics,
+    /// This camera's colour confusion.
+    pub confusion: Confusion,
+}
+
+/// Colour confusion of the matched blocks: `counts[truth][detected]`, colours in
+/// [`BlockColor::ALL`] order (black .. pink).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize)]
+pub struct Confusion {
+    /// Matched blocks by true colour (rows) and detected colour (columns).
+    pub counts: [[usize; 8]; 8],
+}
+
+impl Confusion {
+    /// Counts the matched pairs of one frame.
+    pub fn add_frame(
+        &mut self,
+        detections: &[Detection],
+        truth: &[TruthBlock],
+        score: &FrameScore,
+    ) {
+        for m in &score.matches {
+            let t = usize::from(truth[m.truth].color.code());
+            let d = usize::from(detections[m.detection].color.code());
+            self.counts[t][d] += 1;
+        }
+    }
+
+    /// Adds another confusion.
+    pub fn merge(&mut self, other: &Confusion) {
+        for (row, o) in self.counts.iter_mut().zip(&other.counts) {
+            for (c, x) in row.iter_mut().zip(o) {
+                *c += x;
+            }
+        }
+    }
+
+    /// Per true colour, the blocks read right and every wrong reading (`violet 96/100 (pink 4)`),
+    /// one colour a line.
+    pub fn describe(&self) -> String {
+        let mut s = String::new();
+        for (t, row) in self.counts.iter().enumerate() {
+            let total: usize = row.iter().sum();
+            let _ = write!(
+                s,
+                "{:<7}{:>5}/{:<5}",
+                BlockColor::ALL[t].name(),
+                row[t],
+                total
+            );
+            let wrong: Vec<String> = row
+                .iter()
+                .enumerate()
+                .filter(|&(d, &n)| d != t && n > 0)
+                .map(|(d, n)| format!("{} {n}", BlockColor::ALL[d].name()))
+                .collect();
+            if !wrong.is_empty() {
+                let _ = write!(s, " ({})", wrong.join(", "));
+            }
+            s.push('\n');
+        }
+        s
+    }
 }
 
 /// The whole evaluation.
@@ -95,6 +160,8 @@ pub struct DetectEvalReport {
     /// Over every scene and camera.
     #[serde(flatten)]
     pub metrics: Metrics,
+    /// Colour confusion over every scene and camera.
+    pub confusion: Confusion,
     /// The seed.
     pub seed: u64,
     /// Per camera.
@@ -207,6 +274,7 @@ pub fn evaluate_detection(
     let mut master = ChaCha8Rng::seed_from_u64(options.seed);
     let mut buf = Buffers::new();
     let mut totals = Totals::default();
+    let mut confusion = Confusion::default();
     let mut reports = Vec::with_capacity(rigs);
     let mut done = 0;
     for rig_index in 0..rigs {
@@ -225,6 +293,7 @@ pub fn evaluate_detection(
         let mut detector = Detector::new(lab.colors.clone());
         let scenes = options.scenes_per_rig.min(options.scenes - done);
         let mut rig_totals = Totals::default();
+        let mut rig_confusion = Confusion::default();
         for _ in 0..scenes {
             let scene: Scene =
                 render::random_scene(&mut scene_rng, &options.scene_options, &geometry)?;
@@ -235,7 +304,7 @@ pub fn evaluate_detection(
                 q_rad: q,
             });
             let hidden = hidden_tops(&renderer, &scene, &truth);
-            let (_, score) = detect_and_score(
+            let (detections, score) = detect_and_score(
                 &mut detector,
                 &buf.rgb,
                 &buf.depth,
@@ -246,6 +315,7 @@ pub fn evaluate_detection(
                 &hidden,
             )?;
             rig_totals.add_scored(&score);
+            rig_confusion.add_frame(&detections, &truth, &score);
             done += 1;
             progress(Progress::Scene {
                 done,
@@ -253,6 +323,7 @@ pub fn evaluate_detection(
             });
         }
         totals.merge(&rig_totals);
+        confusion.merge(&rig_confusion);
         let m = lab.calibration.file().registration.m;
         reports.push(RigReport {
             rig: rig_index,
@@ -264,10 +335,12 @@ pub fn evaluate_detection(
             training_blocks: lab.training_blocks,
             parallax_px_per_raw: [m[0][2], m[1][2]],
             metrics: rig_totals.metrics(),
+            confusion: rig_confusion,
         });
     }
     Ok(DetectEvalReport {
         metrics: totals.metrics(),
+        confusion,
         seed: options.seed,
         rigs: reports,
         training: format!(
@@ -343,6 +416,7 @@ mod tests {
             .map(|(k, &color)| vision::color::LabelledFeatures {
                 color,
                 rgb: vec![[(k * 30) as u8, 100, 200 - (k * 20) as u8]],
+                white: vision::white::NO_WHITE,
             })
             .collect();
         let model = vision::ColorModel::train(&samples, "t".into(), vec![]).expect("model");

@@ -214,6 +214,11 @@ fn text_report(r: &detect::DetectEvalReport, seconds: f64) -> String {
         m.yaw_error_rad.mean,
         m.yaw_error_rad.max
     );
+    let _ = write!(
+        s,
+        "colour by true colour (right/matched, wrong readings):\n{}",
+        r.confusion.describe()
+    );
     let _ = write!(s, "took {seconds:.1} s");
     s
 }

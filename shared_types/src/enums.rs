@@ -186,7 +186,7 @@ wire_enum! {
 }
 
 wire_enum! {
-    /// The task a [`TaskStatusV1`](crate::TaskStatusV1) reports on. Codes are the task numbers
+    /// The task a [`TaskStatusV2`](crate::TaskStatusV2) reports on. Codes are the task numbers
     /// of the armlab "Blocks Pentathlon"; 0 is [`NO_TASK`](crate::NO_TASK).
     pub enum TaskKind: u8, field "task" {
         /// Task 1, "pick 'n stack": blocks of three colours into one stack.
@@ -202,7 +202,7 @@ wire_enum! {
 }
 
 wire_enum! {
-    /// The phase of the task planner's state machine, in [`TaskStatusV1`](crate::TaskStatusV1).
+    /// The phase of the task planner's state machine, in [`TaskStatusV2`](crate::TaskStatusV2).
     pub enum TaskStep: u8, field "step" {
         /// No task running.
         Idle = 0, "idle";
@@ -220,6 +220,25 @@ wire_enum! {
         Done = 6, "done";
         /// Task gave up (see the message).
         Failed = 7, "failed";
+        /// Paused by an operator (`task/command`): the arm holds where it stopped, the planner
+        /// keeps the lease and waits for a resume or a cancel.
+        Paused = 8, "paused";
+        /// Cancelled by an operator: the arm stopped, the lease given back, the task ended.
+        Cancelled = 9, "cancelled";
+    }
+}
+
+wire_enum! {
+    /// What an operator asks of the running task, in [`TaskCommandV1`](crate::TaskCommandV1).
+    ///
+    /// Code 0 is unused, so a zeroed sample asks nothing.
+    pub enum TaskCommandKind: u8, field "command" {
+        /// Stop the arm smoothly and hold; the task waits (its lease kept).
+        Pause = 1, "pause";
+        /// Go on from where the arm stands (the planner looks again before it moves).
+        Resume = 2, "resume";
+        /// Stop the arm, give the lease back and end the task (the planner exits with 3).
+        Cancel = 3, "cancel";
     }
 }
 

@@ -34,6 +34,7 @@ mod text;
 
 mod arm;
 mod status;
+mod task;
 mod vision;
 
 /// Joints of the arm (servo ids 1 ..= 6); the length of every per-joint array.
@@ -48,12 +49,13 @@ pub use camera::{
 };
 pub use commander::{Commander, DEFAULT_LEASE_MS};
 pub use enums::{
-    ArmCommandKind, ArmMode, BlockColor, FrameSource, ParseNameError, RejectCode, TaskKind,
-    TaskStep,
+    ArmCommandKind, ArmMode, BlockColor, FrameSource, ParseNameError, RejectCode, TaskCommandKind,
+    TaskKind, TaskStep,
 };
 pub use error::{WireError, wire_bool};
 pub use heartbeat::{HeartbeatV1, ProcessKind};
-pub use status::{ArmStatusV2, NO_COLOR, NO_TASK, TaskStatusV1, faults};
+pub use status::{ArmStatusV2, NO_COLOR, NO_TASK, TaskStatusV2, faults};
+pub use task::TaskCommandV1;
 pub use text::{TEXT_CAPACITY, WireText};
 pub use vision::{BlockDetectionsV1, BlockV1, MAX_BLOCKS, MAX_LAYER};
 
@@ -82,7 +84,8 @@ mod layout_tests {
         );
         assert_eq!(type_name::<BlockV1>(), "rexarm::BlockV1");
         assert_eq!(type_name::<ArmStatusV2>(), "rexarm::ArmStatusV2");
-        assert_eq!(type_name::<TaskStatusV1>(), "rexarm::TaskStatusV1");
+        assert_eq!(type_name::<TaskStatusV2>(), "rexarm::TaskStatusV2");
+        assert_eq!(type_name::<TaskCommandV1>(), "rexarm::TaskCommandV1");
 
         let by_service = [
             (services::ARM_STATE, type_name::<ArmStateV1>()),
@@ -94,7 +97,8 @@ mod layout_tests {
             (services::SIM_KINECT, type_name::<CameraFrameV1>()),
             (services::SIM_TRUTH, type_name::<BlockDetectionsV1>()),
             (services::VISION_BLOCKS, type_name::<BlockDetectionsV1>()),
-            (services::TASK_STATUS, type_name::<TaskStatusV1>()),
+            (services::TASK_STATUS, type_name::<TaskStatusV2>()),
+            (services::TASK_COMMAND, type_name::<TaskCommandV1>()),
             (services::HEARTBEAT, type_name::<HeartbeatV1>()),
         ];
         for (topic, (name, payload)) in services::TOPICS.iter().zip(by_service) {
@@ -143,9 +147,14 @@ mod layout_tests {
                 align_of::<ArmStatusV2>(),
             ),
             (
-                "TaskStatusV1",
-                size_of::<TaskStatusV1>(),
-                align_of::<TaskStatusV1>(),
+                "TaskStatusV2",
+                size_of::<TaskStatusV2>(),
+                align_of::<TaskStatusV2>(),
+            ),
+            (
+                "TaskCommandV1",
+                size_of::<TaskCommandV1>(),
+                align_of::<TaskCommandV1>(),
             ),
         ];
         for (name, size, align) in layouts {
@@ -173,7 +182,7 @@ mod layout_tests {
         assert_eq!(offset_of!(TrajectoryV2, knots), 40);
         assert_eq!(offset_of!(BlockDetectionsV1, blocks), 48);
         assert_eq!(offset_of!(ArmStatusV2, last_reject_text), 88);
-        assert_eq!(offset_of!(TaskStatusV1, message), 32);
+        assert_eq!(offset_of!(TaskStatusV2, message), 32);
     }
 
     #[test]
@@ -193,7 +202,7 @@ mod layout_tests {
             CameraFrameV1,
             BlockDetectionsV1,
             ArmStatusV2,
-            TaskStatusV1
+            TaskStatusV2
         );
     }
 }

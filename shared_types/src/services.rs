@@ -21,7 +21,7 @@
 //! | [`SIM_KINECT`] | [`CameraFrameV1`](crate::CameraFrameV1) | 30 Hz | 1 | 1 (2) | as camera/frame |
 //! | [`SIM_TRUTH`] | [`BlockDetectionsV1`](crate::BlockDetectionsV1) | 30 Hz | 1 | 1 (4) | latest value |
 //! | [`VISION_BLOCKS`] | [`BlockDetectionsV1`](crate::BlockDetectionsV1) | ≤ 30 Hz | 1 | 1 (4) | latest value |
-//! | [`TASK_STATUS`] | [`TaskStatusV1`](crate::TaskStatusV1) | ~10 Hz + changes | 1 | 4 (16) | latest value |
+//! | [`TASK_STATUS`] | [`TaskStatusV2`](crate::TaskStatusV2) | ~10 Hz + changes | 1 | 4 (16) | latest value |
 //! | [`HEARTBEAT`] | [`HeartbeatV1`](crate::HeartbeatV1) | ~10 Hz per process | 0 | 64 (64) | every beat of every process reaches the supervisor |
 
 use std::sync::atomic::{AtomicU64, Ordering};
@@ -225,13 +225,19 @@ pub const VISION_BLOCKS: &str = "vision/blocks";
 /// QoS of [`VISION_BLOCKS`].
 pub const VISION_BLOCKS_QOS: Qos = Qos::latest(4);
 
-/// Task planner progress, [`TaskStatusV1`](crate::TaskStatusV1).
+/// Task planner progress, [`TaskStatusV2`](crate::TaskStatusV2).
 pub const TASK_STATUS: &str = "task/status";
 /// QoS of [`TASK_STATUS`].
 pub const TASK_STATUS_QOS: Qos = Qos {
     subscriber_buffer_size: 4,
     ..Qos::latest(16)
 };
+
+/// Operator commands to the running task, [`TaskCommandV1`](crate::TaskCommandV1): pause,
+/// resume, cancel.
+pub const TASK_COMMAND: &str = "task/command";
+/// QoS of [`TASK_COMMAND`]: the panel, the CLI and a spare may publish; never replayed.
+pub const TASK_COMMAND_QOS: Qos = Qos::command(4, 3);
 
 /// Main-loop beats of every long-running process, [`HeartbeatV1`](crate::HeartbeatV1).
 pub const HEARTBEAT: &str = "health/heartbeat";
@@ -265,7 +271,7 @@ pub struct Topic {
 }
 
 /// Every service, for tools that list, probe or clean them up.
-pub const TOPICS: [Topic; 11] = [
+pub const TOPICS: [Topic; 12] = [
     Topic {
         name: ARM_STATE,
         payload_type: "rexarm::ArmStateV1",
@@ -313,8 +319,13 @@ pub const TOPICS: [Topic; 11] = [
     },
     Topic {
         name: TASK_STATUS,
-        payload_type: "rexarm::TaskStatusV1",
+        payload_type: "rexarm::TaskStatusV2",
         qos: TASK_STATUS_QOS,
+    },
+    Topic {
+        name: TASK_COMMAND,
+        payload_type: "rexarm::TaskCommandV1",
+        qos: TASK_COMMAND_QOS,
     },
     Topic {
         name: HEARTBEAT,
@@ -372,6 +383,7 @@ pub struct ServiceNames {
     sim_truth: ServiceName,
     vision_blocks: ServiceName,
     task_status: ServiceName,
+    task_command: ServiceName,
     heartbeat: ServiceName,
 }
 
@@ -408,6 +420,7 @@ impl ServiceNames {
             sim_truth: resolve(SIM_TRUTH)?,
             vision_blocks: resolve(VISION_BLOCKS)?,
             task_status: resolve(TASK_STATUS)?,
+            task_command: resolve(TASK_COMMAND)?,
             heartbeat: resolve(HEARTBEAT)?,
         })
     }
@@ -489,6 +502,10 @@ impl ServiceNames {
     /// [`TASK_STATUS`] under the namespace.
     pub fn task_status(&self) -> &ServiceName {
         &self.task_status
+    }
+    /// [`TASK_COMMAND`] under the namespace.
+    pub fn task_command(&self) -> &ServiceName {
+        &self.task_command
     }
     /// [`HEARTBEAT`] under the namespace.
     pub fn heartbeat(&self) -> &ServiceName {

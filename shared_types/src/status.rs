@@ -1,5 +1,5 @@
 //! Slow-rate health reports: the servo loop's [`ArmStatusV2`] and the planner's
-//! [`TaskStatusV1`].
+//! [`TaskStatusV2`].
 
 use iceoryx2::prelude::ZeroCopySend;
 
@@ -219,16 +219,16 @@ impl ArmStatusV2 {
     }
 }
 
-/// `TaskStatusV1.task` when no task has been started.
+/// `TaskStatusV2.task` when no task has been started.
 pub const NO_TASK: u8 = 0;
-/// `TaskStatusV1.target_color` when no block is targeted.
+/// `TaskStatusV2.target_color` when no block is targeted.
 pub const NO_COLOR: u8 = 255;
 
 /// The task planner's progress, on [`services::TASK_STATUS`](crate::services::TASK_STATUS).
 #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
-#[type_name("rexarm::TaskStatusV1")]
+#[type_name("rexarm::TaskStatusV2")]
 #[repr(C)]
-pub struct TaskStatusV1 {
+pub struct TaskStatusV2 {
     /// Sample counter of the publisher, +1 per sample.
     pub seq: u64,
     /// CLOCK_MONOTONIC time of publication, ns.
@@ -250,14 +250,14 @@ pub struct TaskStatusV1 {
     /// What the planner is doing or why it failed, for people.
     pub message: WireText<TEXT_CAPACITY>,
 }
-const _: () = assert!(size_of::<TaskStatusV1>() == 32 + TEXT_CAPACITY);
+const _: () = assert!(size_of::<TaskStatusV2>() == 32 + TEXT_CAPACITY);
 
-impl TaskStatusV1 {
+impl TaskStatusV2 {
     /// The decoded [`task`](Self::task) field; `None` for [`NO_TASK`].
     pub const fn task(&self) -> Result<Option<TaskKind>, WireError> {
         match self.task {
             NO_TASK => Ok(None),
-            code => match TaskKind::from_wire(code, "TaskStatusV1.task") {
+            code => match TaskKind::from_wire(code, "TaskStatusV2.task") {
                 Ok(kind) => Ok(Some(kind)),
                 Err(e) => Err(e),
             },
@@ -266,14 +266,14 @@ impl TaskStatusV1 {
 
     /// The decoded [`step`](Self::step) field.
     pub const fn step(&self) -> Result<TaskStep, WireError> {
-        TaskStep::from_wire(self.step, "TaskStatusV1.step")
+        TaskStep::from_wire(self.step, "TaskStatusV2.step")
     }
 
     /// The decoded [`target_color`](Self::target_color) field; `None` for [`NO_COLOR`].
     pub const fn target_color(&self) -> Result<Option<BlockColor>, WireError> {
         match self.target_color {
             NO_COLOR => Ok(None),
-            code => match BlockColor::from_wire(code, "TaskStatusV1.target_color") {
+            code => match BlockColor::from_wire(code, "TaskStatusV2.target_color") {
                 Ok(color) => Ok(Some(color)),
                 Err(e) => Err(e),
             },
@@ -282,7 +282,7 @@ impl TaskStatusV1 {
 
     /// The decoded [`message`](Self::message) field.
     pub fn message(&self) -> Result<&str, WireError> {
-        self.message.decode("TaskStatusV1.message")
+        self.message.decode("TaskStatusV2.message")
     }
 
     /// Checks every coded field.
@@ -371,10 +371,10 @@ mod tests {
 
     #[test]
     fn task_status_sentinels_decode_to_none() {
-        let mut s = TaskStatusV1 {
+        let mut s = TaskStatusV2 {
             task: NO_TASK,
             target_color: NO_COLOR,
-            ..TaskStatusV1::default()
+            ..TaskStatusV2::default()
         };
         assert_eq!(s.task(), Ok(None));
         assert_eq!(s.target_color(), Ok(None));
@@ -391,7 +391,7 @@ mod tests {
         assert!(matches!(
             s.validate(),
             Err(WireError::InvalidEnum {
-                field: "TaskStatusV1.target_color",
+                field: "TaskStatusV2.target_color",
                 value: 8,
                 ..
             })

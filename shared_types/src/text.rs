@@ -163,9 +163,9 @@ mod tests {
         assert_eq!(t.as_str().map_err(|e| e.valid_up_to()), Err(2));
         assert_eq!(t.as_str_lossy(), "ok");
         assert_eq!(
-            t.decode("TaskStatusV1.message"),
+            t.decode("TaskStatusV2.message"),
             Err(crate::WireError::InvalidUtf8 {
-                field: "TaskStatusV1.message",
+                field: "TaskStatusV2.message",
                 valid_up_to: 2
             })
         );

@@ -197,7 +197,7 @@ fn arm_status_round_trips() -> TestResult {
 
 #[test]
 fn task_status_round_trips() -> TestResult {
-    let status = TaskStatusV1 {
+    let status = TaskStatusV2 {
         seq: 100,
         stamp_ns: 200,
         elapsed_ns: 31_000_000_000,
@@ -207,7 +207,7 @@ fn task_status_round_trips() -> TestResult {
         target_color: BlockColor::Blue.code(),
         step: TaskStep::Verifying.code(),
         message: WireText::new("checking blue on layer 6 — ok so far"),
-        ..TaskStatusV1::default()
+        ..TaskStatusV2::default()
     };
     status.validate()?;
     round_trip(

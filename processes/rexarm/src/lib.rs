@@ -23,6 +23,7 @@ pub mod mcap;
 mod plan_cmd;
 pub mod record;
 mod repeat_cmd;
+mod task_cmd;
 mod teach_cmd;
 mod urdf_cmd;
 mod waypoints;
@@ -67,6 +68,8 @@ pub enum Command {
     Repeat(RepeatArgs),
     /// The operator's panel on the running servo loop: status, e-stop, torque, pump.
     Arm(ArmArgs),
+    /// The running task: its status, or pause, resume or cancel it (as the panel's buttons).
+    Task(task_cmd::TaskArgs),
     /// Find the blocks in an RGB + depth frame: colour, world position, layer (seed VI).
     Detect(DetectArgs),
     /// Calibrate the camera: intrinsic, register, depth, extrinsic, auto, colors (seed V), lab.
@@ -130,6 +133,7 @@ pub fn run(cli: Cli) -> ExitCode {
         Command::Teach(args) => (teach_cmd::teach(&cli.config, args), false),
         Command::Repeat(args) => (repeat_cmd::repeat(&cli.config, args), false),
         Command::Arm(args) => (repeat_cmd::arm(args), args.json),
+        Command::Task(args) => (task_cmd::task(args), false),
         Command::Record(args) => (record::record(&cli.config, args), false),
         Command::Replay(args) => (mcap::replay::replay(args), false),
         Command::Eval(args) => (eval::eval(&cli.config, args), args.what.json()),

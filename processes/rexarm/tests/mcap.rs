@@ -17,7 +17,7 @@ use rexarm::mcap::raw::{RawSample, bytes_of};
 use shared_types::services::{self, Qos, ServiceNames};
 use shared_types::{
     ArmMode, ArmStateV1, ArmStatusV2, BlockColor, BlockDetectionsV1, BlockV1, CameraFrameV1,
-    FrameSource, TaskStatusV1, TaskStep,
+    FrameSource, TaskStatusV2, TaskStep,
 };
 
 const T0_NS: u64 = 10_000_000_000;
@@ -144,7 +144,7 @@ fn record_known_run(names: &ServiceNames, file: &Path, log: &Path) -> (Played, S
         publisher(&node, names, services::ARM_STATE, services::ARM_STATE_QOS);
     let status: Pub<ArmStatusV2> =
         publisher(&node, names, services::ARM_STATUS, services::ARM_STATUS_QOS);
-    let task: Pub<TaskStatusV1> = publisher(
+    let task: Pub<TaskStatusV2> = publisher(
         &node,
         names,
         services::TASK_STATUS,
@@ -192,12 +192,12 @@ fn record_known_run(names: &ServiceNames, file: &Path, log: &Path) -> (Played, S
             played.push(services::ARM_STATUS, &st);
         }
         if seq % 100 == 50 {
-            let mut t = TaskStatusV1 {
+            let mut t = TaskStatusV2 {
                 seq: seq / 100 + 1,
                 stamp_ns,
                 step: TaskStep::Picking.code(),
                 blocks_placed: (seq / 100) as u8,
-                ..TaskStatusV1::default()
+                ..TaskStatusV2::default()
             };
             t.message.set(&format!("pick {seq}"));
             task.send_copy(t).unwrap();
@@ -355,7 +355,7 @@ fn a_replay_publishes_the_same_samples_in_the_same_order() {
         services::ARM_STATUS,
         services::ARM_STATUS_QOS,
     );
-    let task: Sub<TaskStatusV1> = subscriber(
+    let task: Sub<TaskStatusV2> = subscriber(
         &node,
         &target,
         services::TASK_STATUS,

@@ -11,7 +11,7 @@ use std::time::{Duration, Instant};
 use render::{Block, CellGeometry, Renderer, Rig, Scene};
 use shared_types::services::{self, ServiceNames};
 use shared_types::{
-    ArmStateV1, BlockColor, BlockDetectionsV1, BlockV1, CameraFrameV1, FrameSource, TaskStatusV1,
+    ArmStateV1, BlockColor, BlockDetectionsV1, BlockV1, CameraFrameV1, FrameSource, TaskStatusV2,
     TaskStep,
 };
 
@@ -122,7 +122,7 @@ fn a_recording_ended_by_sigint_writes_the_csv_and_the_pictures() {
     let task_service = services::TASK_STATUS_QOS
         .apply(
             node.service_builder(names.task_status())
-                .publish_subscribe::<TaskStatusV1>(),
+                .publish_subscribe::<TaskStatusV2>(),
         )
         .open_or_create()
         .unwrap();
@@ -167,11 +167,11 @@ fn a_recording_ended_by_sigint_writes_the_csv_and_the_pictures() {
     detections.set_blocks(&wire_blocks).unwrap();
     blocks.send_copy(detections).unwrap();
     let t0 = 10_000_000_000u64;
-    let mut status = TaskStatusV1 {
+    let mut status = TaskStatusV2 {
         stamp_ns: t0 + 100_000_000,
         step: TaskStep::Picking as u8,
         target_color: BlockColor::Red as u8,
-        ..TaskStatusV1::default()
+        ..TaskStatusV2::default()
     };
     status.message.set("place red: layer 1");
     task.send_copy(status).unwrap();
@@ -322,7 +322,7 @@ fn until_task_end_stops_by_itself_when_the_planner_is_done() {
     let task_service = services::TASK_STATUS_QOS
         .apply(
             node.service_builder(names.task_status())
-                .publish_subscribe::<TaskStatusV1>(),
+                .publish_subscribe::<TaskStatusV2>(),
         )
         .open_or_create()
         .unwrap();
@@ -338,10 +338,10 @@ fn until_task_end_stops_by_itself_when_the_planner_is_done() {
         };
         state.send_copy(s).unwrap();
     }
-    let mut status = TaskStatusV1 {
+    let mut status = TaskStatusV2 {
         stamp_ns: 1_000_000_000,
         step: TaskStep::Placing as u8,
-        ..TaskStatusV1::default()
+        ..TaskStatusV2::default()
     };
     task.send_copy(status).unwrap();
     std::thread::sleep(Duration::from_millis(300));

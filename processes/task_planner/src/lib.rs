@@ -20,8 +20,10 @@ pub mod error;
 mod events;
 mod job;
 pub mod motion;
+pub mod operator;
 pub mod scene;
 pub mod task;
+mod worker;
 
 mod cli;
 mod shell;

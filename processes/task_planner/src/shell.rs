@@ -11,20 +11,25 @@ use rt_config::timer::monotonic_ns;
 use shared_types::services::{self, Qos, ServiceNames};
 use shared_types::{
     ArmCommandKind, ArmCommandV2, ArmStateV1, ArmStatusV2, BlockDetectionsV1, Commander,
-    ProcessKind, TaskStatusV1, TaskStep, TrajectoryV2,
+    ProcessKind, TaskCommandV1, TaskStatusV2, TaskStep, TrajectoryV2,
 };
 
 use crate::calibrate::{ArmCalibrationFile, ArmCalibrator};
 use crate::cli::Args;
 use crate::config::PlannerConfig;
-use crate::core::{Inputs, Planner};
+use crate::core::Planner;
 use crate::error::SetupError;
 use crate::job::Job;
+use crate::operator::{Action, Operator};
+use crate::worker::{StepInputs, Worker};
 
 /// How often the shell steps the planner.
 const CYCLE: Duration = Duration::from_millis(5);
 /// The status is republished at least this often, ns.
 const STATUS_PERIOD_NS: u64 = 500_000_000;
+/// A step of the planner running longer than this is hung: the loop stops beating, and the
+/// supervisor kills and restarts the planner, ns.
+const STEP_HANG_NS: u64 = 20_000_000_000;
 
 /// Why the process ends with a non-zero status.
 #[derive(Debug, thiserror::Error)]
@@ -38,6 +43,9 @@ pub enum RunError {
     /// The task failed (the reason was logged and published): exit status 3.
     #[error("task failed: {0}")]
     TaskFailed(String),
+    /// The planner's thread could not start: exit status 2.
+    #[error("the planner's thread: {0}")]
+    Thread(String),
 }
 
 impl RunError {
@@ -45,7 +53,7 @@ impl RunError {
     pub const fn exit_code(&self) -> u8 {
         match self {
             Self::Setup(_) => 1,
-            Self::Ipc(_) => 2,
+            Self::Ipc(_) | Self::Thread(_) => 2,
             Self::TaskFailed(_) => 3,
         }
     }
@@ -105,7 +113,7 @@ pub fn run(args: &Args) -> Result<(), RunError> {
     let names =
         ServiceNames::new(&args.namespace).map_err(|e| SetupError::Namespace(e.to_string()))?;
     // Plan ids unique across restarts: the start time, in ms, as the first id.
-    let mut planner = args.job(cfg, monotonic_ns() / 1_000_000)?;
+    let planner = args.job(cfg, monotonic_ns() / 1_000_000)?;
 
     let node = proc_shell::node().map_err(|e| RunError::Ipc(e.to_string()))?;
     // iceoryx2 installs its SIGINT/SIGTERM handler at the first wait.
@@ -125,7 +133,9 @@ pub fn run(args: &Args) -> Result<(), RunError> {
     // quarter lease after (taken as soon as a dead planner's lease lapses).
     let mut commander = Commander::for_this_process("task_planner", 1);
     let status_pub =
-        publisher::<TaskStatusV1>(&node, names.task_status(), services::TASK_STATUS_QOS)?;
+        publisher::<TaskStatusV2>(&node, names.task_status(), services::TASK_STATUS_QOS)?;
+    let task_command_sub =
+        subscriber::<TaskCommandV1>(&node, names.task_command(), services::TASK_COMMAND_QOS)?;
     let blocks = match &planner {
         Job::Task(p) => p.slots().len(),
         Job::CalibrateArm(_) => crate::calibrate::TOWER,
@@ -137,6 +147,7 @@ pub fn run(args: &Args) -> Result<(), RunError> {
         "ready: planning {}, {blocks} blocks",
         planner.kind(),
     );
+    let mut worker = Worker::spawn(planner).map_err(|e| RunError::Thread(e.to_string()))?;
 
     let mut state = None;
     let mut status = None;
@@ -144,12 +155,17 @@ pub fn run(args: &Args) -> Result<(), RunError> {
     let mut plan_seq = 0u64;
     let mut lease_wait_logged = false;
     let mut last_status_ns = 0u64;
+    let mut last_status = TaskStatusV2::default();
+    let mut operator = Operator::default();
     let heartbeat = proc_shell::Heartbeat::open(&node, &names, ProcessKind::TaskPlanner)
         .map_err(|e| RunError::Ipc(e.to_string()))?;
     let mut loops = 0u64;
     while node.wait(CYCLE).is_ok() {
         loops += 1;
-        heartbeat.tick(loops);
+        // The loop beats while the planner's step is not hung (a long plan is not a hang).
+        if worker.busy_ns(monotonic_ns()) < STEP_HANG_NS {
+            heartbeat.tick(loops);
+        }
         newest(&state_sub, &mut state);
         newest(&status_sub, &mut status);
         newest(&blocks_sub, &mut blocks);
@@ -166,6 +182,110 @@ pub fn run(args: &Args) -> Result<(), RunError> {
             tracing::warn!("the gripper answers again: resuming the arm");
             send(&command_pub, resume, names.arm_command())?;
         }
+        // The operator's pause, resume and cancel (task/command), before the planner's step.
+        let mut operator_changed = false;
+        while let Ok(Some(sample)) = task_command_sub.receive() {
+            let command = *sample.payload();
+            let by = command.commander_name().unwrap_or("?").to_owned();
+            match operator.take(now_ns, &command) {
+                Ok(Action::StopArm) => {
+                    tracing::warn!("paused by {by}: the arm stops and holds");
+                    let stop = commander.command(now_ns, ArmCommandKind::Stop);
+                    send(&command_pub, stop, names.arm_command())?;
+                }
+                Ok(Action::Resume) => {
+                    tracing::info!("resumed by {by}: looking again before moving");
+                }
+                Ok(Action::Cancel) => {
+                    tracing::warn!("cancelled by {by}: the arm stops, the lease is given back");
+                    for kind in [ArmCommandKind::Stop, ArmCommandKind::ReleaseLease] {
+                        send(
+                            &command_pub,
+                            commander.command(now_ns, kind),
+                            names.arm_command(),
+                        )?;
+                    }
+                    if let Some(status) = operator.status(now_ns, &last_status) {
+                        publish_status(&status_pub, status);
+                    }
+                    // The step in flight, if any, ends first (its plan is not sent).
+                    if let Some(Job::Task(p)) = worker.join() {
+                        write_summary(args, &p, now_ns);
+                    }
+                    return Err(RunError::TaskFailed(format!("cancelled by {by}")));
+                }
+                Ok(Action::None) => {}
+                Err(why) => tracing::warn!("{why}"),
+            }
+            operator_changed = true;
+        }
+        let mut publish_now =
+            operator_changed || now_ns.saturating_sub(last_status_ns) >= STATUS_PERIOD_NS;
+        if let Some(done) = worker
+            .take()
+            .map_err(|e| RunError::TaskFailed(e.to_string()))?
+        {
+            let out = done.out;
+            last_status = out.status;
+            publish_now |= out.status_changed;
+            let elapsed_s = out.status.elapsed_ns as f64 / 1e9;
+            for event in &out.events {
+                if event.is_warning() {
+                    tracing::warn!(elapsed_s, "{event}");
+                } else {
+                    tracing::info!(elapsed_s, "{event}");
+                }
+            }
+            if let Some(plan) = &out.plan {
+                if operator.paused() {
+                    // Planned as the pause came: the arm stopped elsewhere; the planner looks
+                    // again after the resume (the plan counts as not taken).
+                    tracing::warn!("plan {} not sent: the task is paused", plan.plan_id);
+                } else {
+                    plan_seq += 1;
+                    send_plan(&trajectory_pub, plan_seq, commander.id(), plan, &names)?;
+                }
+            }
+            if done.finished {
+                publish_status(&status_pub, out.status);
+                let release = commander.command(now_ns, ArmCommandKind::ReleaseLease);
+                send(&command_pub, release, names.arm_command())?;
+                let message = out.status.message().unwrap_or("").to_owned();
+                let job = worker.join().ok_or_else(|| {
+                    RunError::TaskFailed("the planner's thread panicked at the end".to_owned())
+                })?;
+                match &job {
+                    Job::Task(p) => write_summary(args, p, done.now_ns),
+                    Job::CalibrateArm(c) => return write_arm_calibration(args, c),
+                }
+                return match job.task_step() {
+                    TaskStep::Done => Ok(()),
+                    _ => Err(RunError::TaskFailed(message)),
+                };
+            }
+        }
+        if operator.paused() {
+            let mode = state.as_ref().and_then(|s| s.mode().ok());
+            if operator.while_paused(now_ns, mode) == Action::StopArm {
+                tracing::warn!("a plan runs while paused: stopping it again");
+                let stop = commander.command(now_ns, ArmCommandKind::Stop);
+                send(&command_pub, stop, names.arm_command())?;
+            }
+            if publish_now {
+                last_status_ns = now_ns;
+                if let Some(status) = operator.status(now_ns, &last_status) {
+                    publish_status(&status_pub, status);
+                }
+            }
+            continue;
+        }
+        if publish_now {
+            last_status_ns = now_ns;
+            // Restamped: a planner deep in a long step is still there.
+            let mut fresh = last_status;
+            fresh.stamp_ns = now_ns;
+            publish_status(&status_pub, fresh);
+        }
         // Without the lease the arm is not ours: the planner waits as for an absent arm.
         let holds = status.as_ref().is_some_and(|s| commander.holds(s));
         if !holds && status.is_some() && !lease_wait_logged {
@@ -175,64 +295,46 @@ pub fn run(args: &Args) -> Result<(), RunError> {
                 .map_or("", |s| s.lease_holder_name().unwrap_or("?"));
             tracing::info!("waiting for the lease on the arm (held by {holder:?})");
         }
-        let inputs = Inputs {
-            arm_state: state.as_ref().filter(|_| holds),
-            arm_status: status.as_ref().filter(|_| holds),
-            detections: blocks.as_ref(),
-        };
-        let out = planner.step(now_ns, &inputs);
-        let elapsed_s = out.status.elapsed_ns as f64 / 1e9;
-        for event in &out.events {
-            if event.is_warning() {
-                tracing::warn!(elapsed_s, "{event}");
-            } else {
-                tracing::info!(elapsed_s, "{event}");
-            }
-        }
-        if let Some(plan) = &out.plan {
-            plan_seq += 1;
-            let mut sample = trajectory_pub
-                .loan_uninit()
-                .map_err(|e| ipc("loan on", names.arm_trajectory(), e))?
-                .write_payload(TrajectoryV2::default());
-            sample
-                .payload_mut()
-                .write_plan(plan_seq, now_ns, (commander.id(), plan.plan_id), &plan.plan)
-                .map_err(|e| RunError::Ipc(format!("plan {}: {e}", plan.plan_id)))?;
-            sample
-                .send()
-                .map_err(|e| ipc("send on", names.arm_trajectory(), e))?;
-        }
-        if out.status_changed || now_ns.saturating_sub(last_status_ns) >= STATUS_PERIOD_NS {
-            last_status_ns = now_ns;
-            let sent = status_pub
-                .loan_uninit()
-                .map_err(|e| ipc("loan on", names.task_status(), e))?
-                .write_payload(out.status)
-                .send();
-            if let Err(e) = sent {
-                tracing::warn!("task/status not sent: {e:?}");
-            }
-        }
-        if planner.finished() {
-            let release = commander.command(now_ns, ArmCommandKind::ReleaseLease);
-            send(&command_pub, release, names.arm_command())?;
-            let message = out.status.message().unwrap_or("").to_owned();
-            match &planner {
-                Job::Task(p) => write_summary(args, p, now_ns),
-                Job::CalibrateArm(c) => return write_arm_calibration(args, c),
-            }
-            return match planner.task_step() {
-                TaskStep::Done => Ok(()),
-                _ => Err(RunError::TaskFailed(message)),
-            };
-        }
+        worker.offer(StepInputs {
+            now_ns,
+            arm_state: state.filter(|_| holds),
+            arm_status: status.filter(|_| holds),
+            detections: blocks,
+        });
     }
     tracing::info!("stopped by signal");
-    if let Job::Task(p) = &planner {
-        write_summary(args, p, monotonic_ns());
+    if let Some(Job::Task(p)) = worker.join() {
+        write_summary(args, &p, monotonic_ns());
     }
     Ok(())
+}
+
+/// Sends `plan` on `arm/trajectory`, stamped as it goes out (planning a hard move takes a while,
+/// and the servo loop's age check is about the wire).
+fn send_plan(
+    port: &Publisher<ipc::Service, TrajectoryV2, ()>,
+    seq: u64,
+    commander_id: u64,
+    plan: &crate::core::PlanOut,
+    names: &ServiceNames,
+) -> Result<(), RunError> {
+    let mut sample = port
+        .loan_uninit()
+        .map_err(|e| ipc("loan on", names.arm_trajectory(), e))?
+        .write_payload(TrajectoryV2::default());
+    sample
+        .payload_mut()
+        .write_plan(
+            seq,
+            monotonic_ns(),
+            (commander_id, plan.plan_id),
+            &plan.plan,
+        )
+        .map_err(|e| RunError::Ipc(format!("plan {}: {e}", plan.plan_id)))?;
+    sample
+        .send()
+        .map(drop)
+        .map_err(|e| ipc("send on", names.arm_trajectory(), e))
 }
 
 /// Writes the arm calibration found to `--write-arm-calib` (through a temporary file).
@@ -258,6 +360,18 @@ fn write_arm_calibration(args: &Args, c: &ArmCalibrator) -> Result<(), RunError>
         file.link_error_mm.map(|v| (v * 100.0).round() / 100.0),
     );
     Ok(())
+}
+
+/// Publishes a status; a failure is logged (the task goes on).
+fn publish_status(port: &Publisher<ipc::Service, TaskStatusV2, ()>, status: TaskStatusV2) {
+    let sent = port
+        .loan_uninit()
+        .map(|sample| sample.write_payload(status).send());
+    match sent {
+        Ok(Ok(_)) => {}
+        Ok(Err(e)) => tracing::warn!("task/status not sent: {e:?}"),
+        Err(e) => tracing::warn!("task/status not loaned: {e:?}"),
+    }
 }
 
 /// Sends one small sample on `port`.

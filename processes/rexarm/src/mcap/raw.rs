@@ -8,7 +8,7 @@
 use iceoryx2::prelude::ZeroCopySend;
 use shared_types::services::{self, Qos};
 use shared_types::{
-    ArmStateV1, ArmStatusV2, BlockDetectionsV1, CameraFrameV1, TaskStatusV1, WireError,
+    ArmStateV1, ArmStatusV2, BlockDetectionsV1, CameraFrameV1, TaskStatusV2, WireError,
 };
 
 /// A wire sample that is recorded and replayed as its bytes.
@@ -39,7 +39,7 @@ unsafe impl RawSample for ArmStatusV2 {
     }
 }
 // SAFETY: see above.
-unsafe impl RawSample for TaskStatusV1 {
+unsafe impl RawSample for TaskStatusV2 {
     fn check(&self) -> Result<(), WireError> {
         self.validate()
     }
@@ -123,7 +123,7 @@ pub enum RawKind {
     ArmState,
     /// `arm/status`, [`ArmStatusV2`].
     ArmStatus,
-    /// `task/status`, [`TaskStatusV1`].
+    /// `task/status`, [`TaskStatusV2`].
     TaskStatus,
     /// `camera/frame`, [`CameraFrameV1`].
     CameraFrame,
@@ -169,7 +169,7 @@ impl RawKind {
         match self {
             Self::ArmState => size_of::<ArmStateV1>(),
             Self::ArmStatus => size_of::<ArmStatusV2>(),
-            Self::TaskStatus => size_of::<TaskStatusV1>(),
+            Self::TaskStatus => size_of::<TaskStatusV2>(),
             Self::CameraFrame => size_of::<CameraFrameV1>(),
             Self::VisionBlocks | Self::SimTruth => size_of::<BlockDetectionsV1>(),
         }
@@ -214,7 +214,7 @@ impl RawKind {
         match self {
             Self::ArmState => check::<ArmStateV1>(bytes, name),
             Self::ArmStatus => check::<ArmStatusV2>(bytes, name),
-            Self::TaskStatus => check::<TaskStatusV1>(bytes, name),
+            Self::TaskStatus => check::<TaskStatusV2>(bytes, name),
             Self::CameraFrame => check::<CameraFrameV1>(bytes, name),
             Self::VisionBlocks | Self::SimTruth => check::<BlockDetectionsV1>(bytes, name),
         }

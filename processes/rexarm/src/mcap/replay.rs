@@ -17,7 +17,7 @@ use clap::Args;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::prelude::{PortFactory, ServiceName, ipc};
 use shared_types::services::{Qos, ServiceNames};
-use shared_types::{ArmStateV1, ArmStatusV2, BlockDetectionsV1, CameraFrameV1, TaskStatusV1};
+use shared_types::{ArmStateV1, ArmStatusV2, BlockDetectionsV1, CameraFrameV1, TaskStatusV2};
 
 use super::raw::{RawKind, RawSample, fill_from};
 use super::reader::{RawReader, Survey};
@@ -47,7 +47,7 @@ type Port<T> = Publisher<ipc::Service, T, ()>;
 struct Ports {
     state: Option<Port<ArmStateV1>>,
     status: Option<Port<ArmStatusV2>>,
-    task: Option<Port<TaskStatusV1>>,
+    task: Option<Port<TaskStatusV2>>,
     frame: Option<Port<CameraFrameV1>>,
     blocks: Option<Port<BlockDetectionsV1>>,
     truth: Option<Port<BlockDetectionsV1>>,

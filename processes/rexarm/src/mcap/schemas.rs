@@ -187,9 +187,9 @@ pub const ARM_STATUS: &str = concat!(
 
 /// Schema name of `/task/status`.
 pub const TASK_STATUS_NAME: &str = "rexarm.TaskStatus";
-/// `rexarm.TaskStatus`: one `task/status` sample (`rexarm::TaskStatusV1`), the planner's steps.
+/// `rexarm.TaskStatus`: one `task/status` sample (`rexarm::TaskStatusV2`), the planner's steps.
 pub const TASK_STATUS: &str = concat!(
-    r#"{"title":"rexarm.TaskStatus","description":"The task planner's progress (rexarm::TaskStatusV1)","type":"object","properties":{"seq":{"type":"integer"},"timestamp":"#,
+    r#"{"title":"rexarm.TaskStatus","description":"The task planner's progress (rexarm::TaskStatusV2)","type":"object","properties":{"seq":{"type":"integer"},"timestamp":"#,
     time!(),
     r#","elapsed_s":{"type":"number"},"task":{"type":["string","null"]},"state":{"type":"integer"},"step":{"type":"string"},"target":{"type":["string","null"]},"blocks_placed":{"type":"integer"},"message":{"type":"string"}},"required":["seq","timestamp","elapsed_s","task","state","step","target","blocks_placed","message"]}"#
 );

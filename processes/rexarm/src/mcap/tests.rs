@@ -6,7 +6,7 @@ use std::io::Cursor;
 
 use kinematics::Arm;
 use mcap::records::MessageHeader;
-use shared_types::{ArmStateV1, BlockDetectionsV1, CameraFrameV1, FrameSource, TaskStatusV1};
+use shared_types::{ArmStateV1, BlockDetectionsV1, CameraFrameV1, FrameSource, TaskStatusV2};
 
 use super::raw::{RawKind, bytes_of};
 use super::reader::{McapReadError, RawReader, Survey};
@@ -52,10 +52,10 @@ fn recording() -> Vec<u8> {
             .unwrap();
         }
         if seq % 50 == 0 {
-            r.task_status(&TaskStatusV1 {
+            r.task_status(&TaskStatusV2 {
                 seq: seq / 50,
                 stamp_ns: state(seq).stamp_ns,
-                ..TaskStatusV1::default()
+                ..TaskStatusV2::default()
             })
             .unwrap();
         }

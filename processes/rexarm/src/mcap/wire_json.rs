@@ -3,7 +3,7 @@
 //! decode show as `"code N"` rather than being dropped.
 
 use serde::Serialize;
-use shared_types::{ArmStateV1, ArmStatusV2, JOINT_COUNT, TaskStatusV1, WireError, faults};
+use shared_types::{ArmStateV1, ArmStatusV2, JOINT_COUNT, TaskStatusV2, WireError, faults};
 
 use super::foxglove::{Time, to_json};
 
@@ -116,7 +116,7 @@ struct TaskStatus<'a> {
 }
 
 /// `rexarm.TaskStatus` of one `task/status` sample: the planner's step, target and message.
-pub fn task_status(s: &TaskStatusV1) -> Vec<u8> {
+pub fn task_status(s: &TaskStatusV2) -> Vec<u8> {
     to_json(&TaskStatus {
         seq: s.seq,
         timestamp: Time::of_ns(s.stamp_ns),
@@ -191,13 +191,13 @@ mod tests {
         );
         assert_eq!(v["last_reject_text"], "knot 3: joint 2");
 
-        let mut t = TaskStatusV1 {
+        let mut t = TaskStatusV2 {
             seq: 2,
             elapsed_ns: 2_500_000_000,
             step: TaskStep::Picking.code(),
             target_color: BlockColor::Red.code(),
             blocks_placed: 3,
-            ..TaskStatusV1::default()
+            ..TaskStatusV2::default()
         };
         t.message.set("place red: layer 4");
         let v = json(&task_status(&t));

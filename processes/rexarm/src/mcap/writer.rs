@@ -8,7 +8,7 @@ use std::io::{Seek, Write};
 use kinematics::{Arm, FrameSet};
 use mcap::records::{MessageHeader, Metadata};
 use mcap::{Compression, WriteOptions, Writer};
-use shared_types::{ArmStateV1, ArmStatusV2, BlockDetectionsV1, CameraFrameV1, TaskStatusV1};
+use shared_types::{ArmStateV1, ArmStatusV2, BlockDetectionsV1, CameraFrameV1, TaskStatusV2};
 use vision::Calibration;
 
 use super::raw::{RawKind, bytes_of};
@@ -266,7 +266,7 @@ impl<W: Write + Seek> McapRecorder<W> {
     }
 
     /// One `task/status` sample: raw and `/task/status`.
-    pub fn task_status(&mut self, s: &TaskStatusV1) -> Result<(), McapWriteError> {
+    pub fn task_status(&mut self, s: &TaskStatusV2) -> Result<(), McapWriteError> {
         self.raw(RawKind::TaskStatus, s.stamp_ns, s.seq, bytes_of(s))?;
         self.json(
             JsonChannel::TaskStatus,

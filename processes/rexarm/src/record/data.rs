@@ -6,7 +6,7 @@ use std::fmt::Write as _;
 use kinematics::Arm;
 use latency_probe::report::Measured;
 use latency_probe::servo::track::StateTracker;
-use shared_types::{ArmStateV1, BlockV1, JOINT_COUNT, TaskStatusV1};
+use shared_types::{ArmStateV1, BlockV1, JOINT_COUNT, TaskStatusV2};
 
 /// What is kept of one `arm/state` sample.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -55,7 +55,7 @@ pub struct TaskRow {
 
 impl TaskRow {
     /// The row of a status sample (undecodable fields shown as their codes, not dropped).
-    pub fn of(s: &TaskStatusV1) -> Self {
+    pub fn of(s: &TaskStatusV2) -> Self {
         let step = s
             .step()
             .map_or_else(|_| format!("code {}", s.step), |k| k.name().to_owned());
@@ -111,7 +111,7 @@ impl Recorded {
     }
 
     /// Takes one `task/status` sample; kept only when it says something new.
-    pub fn push_task(&mut self, s: &TaskStatusV1) {
+    pub fn push_task(&mut self, s: &TaskStatusV2) {
         let row = TaskRow::of(s);
         if self.task.last().is_none_or(|last| !last.same_as(&row)) {
             self.task.push(row);
@@ -351,11 +351,11 @@ mod tests {
     #[test]
     fn task_rows_are_kept_only_on_change_and_quoted_in_the_csv() {
         let mut r = Recorded::new(1_000_000);
-        let mut s = TaskStatusV1 {
+        let mut s = TaskStatusV2 {
             stamp_ns: 2_000_000_000,
             step: TaskStep::Picking as u8,
             target_color: BlockColor::Red as u8,
-            ..TaskStatusV1::default()
+            ..TaskStatusV2::default()
         };
         s.message.set("pick red, from (1, 2)");
         r.push_task(&s);

@@ -9,7 +9,7 @@ use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::{ServiceName, ipc};
 use shared_types::services::{self, ServiceNames};
 use shared_types::{
-    ArmStateV1, ArmStatusV2, BlockDetectionsV1, CameraFrameV1, FrameSource, TaskStatusV1, TaskStep,
+    ArmStateV1, ArmStatusV2, BlockDetectionsV1, CameraFrameV1, FrameSource, TaskStatusV2, TaskStep,
 };
 
 use super::data::Recorded;
@@ -98,7 +98,7 @@ type Sub<T> = Subscriber<ipc::Service, T, ()>;
 /// The recorder's subscriptions.
 struct Ports {
     state: Sub<ArmStateV1>,
-    task: Sub<TaskStatusV1>,
+    task: Sub<TaskStatusV2>,
     frames: Sub<CameraFrameV1>,
     blocks: Sub<BlockDetectionsV1>,
     /// `arm/status` and `sim/truth`, for the MCAP only.
@@ -170,7 +170,7 @@ impl Ports {
             task: subscribe!(
                 node,
                 names.task_status(),
-                TaskStatusV1,
+                TaskStatusV2,
                 services::TASK_STATUS_QOS,
                 keep_all
             ),

@@ -17,7 +17,7 @@ use opencv::imgcodecs;
 use opencv::prelude::*;
 use shared_types::{
     ArmStateV1, ArmStatusV2, BlockDetectionsV1, CameraFrameV1, FRAME_HEIGHT, FrameSource,
-    TaskStatusV1,
+    TaskStatusV2,
 };
 
 use crate::mcap::{Decimator, McapRecorder, RecorderOptions, WriteStats};
@@ -35,7 +35,7 @@ pub enum Item {
     /// `arm/status`.
     Status(Box<ArmStatusV2>),
     /// `task/status`.
-    Task(Box<TaskStatusV1>),
+    Task(Box<TaskStatusV2>),
     /// `vision/blocks`.
     Blocks(Box<BlockDetectionsV1>),
     /// `sim/truth`.

@@ -85,7 +85,6 @@ impl Planner {
     /// up to just below the block, which the route keeps clear of.
     pub(super) fn set_down(
         &mut self,
-        now_ns: u64,
         q: &[f64; 6],
         scene: &Scene,
         events: &mut Vec<crate::events::LogEvent>,
@@ -116,7 +115,7 @@ impl Planner {
         match planned {
             Some(planned) => {
                 self.message = "setting the held block down".to_owned();
-                Some(self.send(now_ns, planned, super::MotionKind::ToHold, events))
+                Some(self.send(planned, super::MotionKind::ToHold, events))
             }
             None => {
                 self.fail(

@@ -7,7 +7,7 @@
 //! grasp, an offset block, a fallen tower or a restart mid-task are handled by the same code.
 
 use shared_types::{
-    ArmMode, ArmStateV1, ArmStatusV2, BlockColor, BlockDetectionsV1, NO_COLOR, TaskStatusV1,
+    ArmMode, ArmStateV1, ArmStatusV2, BlockColor, BlockDetectionsV1, NO_COLOR, TaskStatusV2,
     TaskStep,
 };
 use trajectory::Plan;
@@ -31,6 +31,8 @@ const HIDDEN_RADIUS_MM: f64 = 60.0;
 const RELAY_SPOTS: usize = 24;
 /// Moves tried per decision when some cannot be planned.
 const MAX_UNPLANNABLE: usize = 6;
+/// `Phase::Moving::sent_ns` of a plan handed out by the last step and not yet seen sent.
+const NOT_YET_SENT: u64 = u64::MAX;
 /// The cup is at the holding pose within this distance, mm.
 const AT_HOLD_MM: f64 = 5.0;
 
@@ -60,7 +62,7 @@ pub struct Outputs {
     /// A plan to send now, if any.
     pub plan: Option<PlanOut>,
     /// The task status (publish it when `status_changed`, and now and then anyway).
-    pub status: TaskStatusV1,
+    pub status: TaskStatusV2,
     /// Whether the status differs from the previous step's (apart from time).
     pub status_changed: bool,
     /// What happened, for the log.
@@ -315,7 +317,7 @@ impl Planner {
             }
         }
         match motion.to_hold(&q, false) {
-            Ok(planned) => Some(self.send(now_ns, planned, MotionKind::ToHold, events)),
+            Ok(planned) => Some(self.send(planned, MotionKind::ToHold, events)),
             Err(e) => {
                 self.fail(format!("cannot reach the holding pose: {e}"), events);
                 None
@@ -330,6 +332,15 @@ impl Planner {
         (plan_id, sent_ns, accepted, kind): (u64, u64, bool, MotionKind),
         events: &mut Vec<LogEvent>,
     ) -> Option<PlanOut> {
+        if sent_ns == NOT_YET_SENT {
+            self.phase = Phase::Moving {
+                plan_id,
+                sent_ns: now_ns,
+                accepted,
+                kind,
+            };
+        }
+        let sent_ns = sent_ns.min(now_ns);
         if let Some(status) = inputs.arm_status
             && status.last_reject_plan_id == plan_id
         {
@@ -473,7 +484,7 @@ impl Planner {
         self.remember_hidden(&q, &scene);
         match check {
             Check::Decide => self.decide(now_ns, &q, &scene, events),
-            Check::SetDown => self.set_down(now_ns, &q, &scene, events),
+            Check::SetDown => self.set_down(&q, &scene, events),
             Check::Pick(m) => self.verify_pick(now_ns, &q, &scene, m, events),
             Check::Place(m) => {
                 let seen = placement_offset(&scene, m.block.color, &m.dest, self.cfg.block_size_mm);
@@ -591,7 +602,7 @@ impl Planner {
                             motion.to_look_around(q, self.missing / 3)
                         };
                         if let Ok(planned) = planned {
-                            return Some(self.send(now_ns, planned, MotionKind::ToHold, events));
+                            return Some(self.send(planned, MotionKind::ToHold, events));
                         }
                     }
                     return None;
@@ -617,7 +628,7 @@ impl Planner {
             match planned {
                 Ok((planned, m)) => {
                     self.missing = 0;
-                    return self.start_move(now_ns, planned, m, events);
+                    return self.start_move(planned, m, events);
                 }
                 Err(e) => {
                     unplannable = Some(e.clone());
@@ -637,7 +648,6 @@ impl Planner {
 
     fn start_move(
         &mut self,
-        now_ns: u64,
         planned: Planned,
         m: Move,
         events: &mut Vec<LogEvent>,
@@ -671,16 +681,10 @@ impl Planner {
             Purpose::Fix { .. } => format!("re-placing {}", m.block.color),
             Purpose::Clear => format!("setting {} aside", m.block.color),
         };
-        Some(self.send(now_ns, planned, MotionKind::Pick(m), events))
+        Some(self.send(planned, MotionKind::Pick(m), events))
     }
 
-    fn send(
-        &mut self,
-        now_ns: u64,
-        planned: Planned,
-        kind: MotionKind,
-        events: &mut Vec<LogEvent>,
-    ) -> PlanOut {
+    fn send(&mut self, planned: Planned, kind: MotionKind, events: &mut Vec<LogEvent>) -> PlanOut {
         let plan_id = self.next_plan_id;
         self.next_plan_id = self.next_plan_id.wrapping_add(1).max(1);
         self.transfers.sent(&kind, &planned.plan);
@@ -693,9 +697,11 @@ impl Planner {
             },
             duration_s: planned.plan.duration_s(),
         });
+        // The wait for the servo loop to take it starts at the next step: in the process the
+        // plan leaves after this step, which may have planned for a second or two.
         self.phase = Phase::Moving {
             plan_id,
-            sent_ns: now_ns,
+            sent_ns: NOT_YET_SENT,
             accepted: false,
             kind,
         };
@@ -733,10 +739,10 @@ impl Planner {
         now_ns.saturating_sub(self.started_ns.unwrap_or(now_ns))
     }
 
-    fn status(&mut self, now_ns: u64) -> (TaskStatusV1, bool) {
+    fn status(&mut self, now_ns: u64) -> (TaskStatusV2, bool) {
         let blocks_placed = u8::try_from(self.satisfied).unwrap_or(u8::MAX);
         let target_color = self.target.map_or(NO_COLOR, BlockColor::code);
-        let mut status = TaskStatusV1 {
+        let mut status = TaskStatusV2 {
             seq: self.status_seq,
             stamp_ns: now_ns,
             elapsed_ns: self.elapsed_ns(now_ns),
@@ -745,7 +751,7 @@ impl Planner {
             blocks_placed,
             target_color,
             step: self.step.code(),
-            ..TaskStatusV1::default()
+            ..TaskStatusV2::default()
         };
         status.message.set(&self.message);
         self.status_seq += 1;

@@ -42,7 +42,7 @@ impl Planner {
                 && let Ok(planned) =
                     MotionPlanner::with_hidden(&self.cfg, scene, &self.hidden).to_hold(q, false)
             {
-                return Some(self.send(now_ns, planned, MotionKind::ToHold, events));
+                return Some(self.send(planned, MotionKind::ToHold, events));
             }
             return self.decide(now_ns, q, scene, events);
         }
@@ -62,7 +62,7 @@ impl Planner {
             Ok(planned) => {
                 self.step = TaskStep::Placing;
                 self.message = format!("placing {} at layer {}", m.block.color, m.dest.layer);
-                Some(self.send(now_ns, planned, MotionKind::Place(m), events))
+                Some(self.send(planned, MotionKind::Place(m), events))
             }
             Err(e) => {
                 self.fail(format!("cannot place {}: {e}", m.block.color), events);

@@ -50,7 +50,9 @@ impl TorqueModel {
     }
 
     /// The largest duty any joint needs at `(q, qd, qdd)`, as a share of the cap
-    /// `DUTY_SHARE * MAX_DUTY` (<= 1 fits).
+    /// `DUTY_SHARE * MAX_DUTY` (<= 1 fits): the check [`stretch`](Self::stretch) makes,
+    /// computed whole, for the tests.
+    #[cfg(test)]
     fn load(&self, inertia: &ArmInertia, q: &Joints, qd: &Joints, qdd: &Joints) -> f64 {
         let t = inertia.terms(q, qd);
         let torques = t.joint_torques_nm(qdd, &self.motors.map(|m| m.armature_kg_m2));
@@ -69,6 +71,10 @@ impl TorqueModel {
         if span <= 0.0 || a.q_rad == b.q_rad {
             return 1.0;
         }
+        // Per sample, once: the gravity torque `g` and the rest at the planned timing,
+        // `h + (M + Ja) qdd`, which slowing by `k` divides by `k^2` (h is quadratic in qd); the
+        // bisection below then needs no dynamics of its own.
+        let armature = self.motors.map(|m| m.armature_kg_m2);
         let samples: Vec<(Joints, Joints, Joints)> = (0..=SAMPLES)
             .map(|i| {
                 let t = a.t_s + span * i as f64 / SAMPLES as f64;
@@ -77,14 +83,19 @@ impl TorqueModel {
                 let (sl, sh) = (plan.sample(lo), plan.sample(hi));
                 let qdd: Joints =
                     core::array::from_fn(|j| (sh.qd_rad_s[j] - sl.qd_rad_s[j]) / (hi - lo));
-                (s.q_rad, s.qd_rad_s, qdd)
+                let terms = inertia.terms(&s.q_rad, &s.qd_rad_s);
+                let all = terms.joint_torques_nm(&qdd, &armature);
+                let dynamic: Joints = core::array::from_fn(|j| all[j] - terms.gravity_nm[j]);
+                (terms.gravity_nm, dynamic, s.qd_rad_s)
             })
             .collect();
+        let cap = DUTY_SHARE * MAX_DUTY;
         let fits = |k: f64| {
-            samples.iter().all(|(q, qd, qdd)| {
-                let v: Joints = core::array::from_fn(|j| qd[j] / k);
-                let acc: Joints = core::array::from_fn(|j| qdd[j] / (k * k));
-                self.load(&inertia, q, &v, &acc) <= 1.0
+            samples.iter().all(|(gravity, dynamic, qd)| {
+                (0..JOINTS).all(|j| {
+                    let torque = gravity[j] + dynamic[j] / (k * k);
+                    self.motors[j].duty_for(torque, qd[j] / k).abs() <= cap
+                })
             })
         };
         if fits(1.0) || !fits(MAX_STRETCH) {

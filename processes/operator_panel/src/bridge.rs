@@ -16,8 +16,8 @@ use iceoryx2::prelude::*;
 use rt_config::timer::monotonic_ns;
 use shared_types::services::ServiceNames;
 use shared_types::{
-    ArmCommandKind, ArmMode, ArmStateV1, ArmStatusV2, BlockDetectionsV1, Commander, TaskStatusV1,
-    TrajectoryV2,
+    ArmCommandKind, ArmMode, ArmStateV1, ArmStatusV2, BlockDetectionsV1, Commander,
+    TaskCommandKind, TaskCommandV1, TaskStatusV2, TrajectoryV2,
 };
 use tokio::sync::{mpsc, oneshot, watch};
 use vision::Calibration;
@@ -25,6 +25,7 @@ use vision::Calibration;
 use crate::core::command::{Command, RequestError};
 use crate::core::motion::MotionModel;
 use crate::core::ops::{Awaiting, Gate, Pending, Verdict, judge};
+use crate::core::task::{self as task_core, TaskVerdict};
 use crate::core::teach::Taught;
 use crate::core::telemetry::{
     LatenessWindow, PanelView, Telemetry, Throttle, arm_view, block_views, status_view, task_view,
@@ -33,6 +34,7 @@ use crate::encoder::RawFrame;
 use proc_shell::publish;
 
 use crate::ports::{MotionPorts, PortError, Ports};
+use crate::tasks::{Runner, RunnerConfig};
 
 /// How long the bridge sleeps between polls.
 pub const POLL: Duration = Duration::from_millis(1);
@@ -96,6 +98,8 @@ pub struct BridgeConfig {
     pub video_fps: u32,
     /// The speed scale the panel starts with.
     pub speed_scale: f64,
+    /// The task planners started from the page.
+    pub runner: RunnerConfig,
 }
 
 /// The bridge's end of the links.
@@ -161,13 +165,23 @@ struct Bridge {
     plan_id: u64,
     state: Option<ArmStateV1>,
     status: Option<ArmStatusV2>,
-    task: Option<TaskStatusV1>,
+    task: Option<TaskStatusV2>,
     blocks: Option<BlockDetectionsV1>,
     lateness: LatenessWindow,
     telemetry_seq: u64,
     in_flight: Vec<InFlight>,
     frames_out: SyncSender<RawFrame>,
     taught: Taught,
+    runner: Runner,
+    /// Pause, resume and cancel sent, waiting for the planner to show them.
+    task_waits: Vec<TaskWait>,
+    task_seq: u64,
+}
+
+struct TaskWait {
+    command: TaskCommandKind,
+    sent_ns: u64,
+    reply: Option<oneshot::Sender<Answer>>,
 }
 
 /// Opens the node and the ports (on the calling thread, which then runs [`run`]).
@@ -189,6 +203,7 @@ pub fn run(
     frames_out: SyncSender<RawFrame>,
 ) {
     let gate = Gate::new(cfg.speed_scale, MOTION_IDLE_NS);
+    let runner = Runner::new(cfg.runner.clone());
     let mut b = Bridge {
         cfg,
         node,
@@ -207,6 +222,9 @@ pub fn run(
         in_flight: Vec::new(),
         frames_out,
         taught: Taught::default(),
+        runner,
+        task_waits: Vec::new(),
+        task_seq: 0,
     };
     let mut telemetry = Throttle::hz(b.cfg.telemetry_hz);
     let mut video = Throttle::hz(b.cfg.video_fps);
@@ -221,6 +239,7 @@ pub fn run(
         }
         b.keep_lease(now);
         b.judge_in_flight(now);
+        b.judge_task_waits(now);
         if telemetry.due(now) {
             b.publish_telemetry(now);
         }
@@ -228,6 +247,8 @@ pub fn run(
     if b.holds_lease() {
         b.send_command(ArmCommandKind::ReleaseLease);
     }
+    // A task the panel started stops with it (SIGTERM: the planner stops cleanly).
+    b.runner.stop();
     tracing::info!("stopped: signal or server gone");
 }
 
@@ -415,6 +436,11 @@ impl Bridge {
                 self.taught.clear();
                 Self::answer(reply, Ok("the table is empty".into()));
             }
+            Command::TaskStart(launch) => {
+                let answer = self.start_task(now, &launch);
+                Self::answer(reply, answer);
+            }
+            Command::Task(kind) => self.command_task(now, kind, reply),
             Command::Jog(_) | Command::Nudge(_) | Command::Pump(_) | Command::Repeat => {
                 let result = self.move_arm(now, &command);
                 match result {
@@ -605,6 +631,89 @@ impl Bridge {
         }
     }
 
+    /// Starts a planner for `launch`, unless a task runs (the panel's or anyone's).
+    fn start_task(&mut self, now: u64, launch: &task_core::TaskLaunch) -> Answer {
+        if self.runner.busy() {
+            return Err(CommandError::Conflict(
+                "the panel's task still runs: pause or cancel it first".into(),
+            ));
+        }
+        if let Some(what) = task_core::running(self.task.as_ref(), now) {
+            return Err(CommandError::Conflict(format!(
+                "a task runs ({what}): pause or cancel it first"
+            )));
+        }
+        if self.state.is_none() {
+            return Err(CommandError::Unavailable(
+                "no arm/state from the servo loop: is it running?".into(),
+            ));
+        }
+        if self.gate.enabled() {
+            // The planner needs the lease: the operator's motion switch gives it up.
+            self.disable_motion();
+        }
+        let pid = self
+            .runner
+            .start(launch)
+            .map_err(CommandError::Unavailable)?;
+        Ok(format!("{} started (task_planner pid {pid})", launch.task))
+    }
+
+    /// Pause, resume or cancel the running task: sent on `task/command`, answered once the
+    /// planner's `task/status` shows it.
+    fn command_task(
+        &mut self,
+        now: u64,
+        kind: TaskCommandKind,
+        reply: Option<oneshot::Sender<Answer>>,
+    ) {
+        if task_core::running(self.task.as_ref(), now).is_none() {
+            return Self::answer(
+                reply,
+                Err(CommandError::Conflict(format!(
+                    "{kind}: no task is running"
+                ))),
+            );
+        }
+        self.task_seq += 1;
+        let c = TaskCommandV1::new(
+            self.task_seq,
+            now,
+            (self.commander.id(), "operator_panel"),
+            kind,
+        );
+        if !publish(&self.ports.task_command, c) {
+            return Self::answer(
+                reply,
+                Err(CommandError::Unavailable(
+                    "task/command: the sample could not be sent".into(),
+                )),
+            );
+        }
+        self.task_waits.push(TaskWait {
+            command: kind,
+            sent_ns: now,
+            reply,
+        });
+    }
+
+    fn judge_task_waits(&mut self, now: u64) {
+        let mut i = 0;
+        while i < self.task_waits.len() {
+            let w = &self.task_waits[i];
+            let answer = match task_core::judge(w.command, w.sent_ns, self.task.as_ref(), now) {
+                TaskVerdict::Wait => {
+                    i += 1;
+                    continue;
+                }
+                TaskVerdict::Done(m) => Ok(m),
+                TaskVerdict::Failed(m) => Err(CommandError::Conflict(m)),
+            };
+            let w = self.task_waits.swap_remove(i);
+            Self::answer(w.reply, answer);
+        }
+    }
+
     fn publish_telemetry(&mut self, now: u64) {
         self.telemetry_seq += 1;
         let our_id = self.commander.id();
@@ -636,6 +745,10 @@ impl Bridge {
                 motion_enabled: self.gate.enabled(),
                 speed_scale: self.gate.speed_scale(),
                 commander_id: our_id,
+            },
+            run: {
+                self.runner.poll();
+                self.runner.view()
             },
         };
         match serde_json::to_string(&t) {

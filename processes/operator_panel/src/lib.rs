@@ -18,6 +18,7 @@ pub mod core;
 pub mod encoder;
 pub mod ports;
 pub mod server;
+pub mod tasks;
 
 use std::net::{SocketAddr, TcpListener};
 use std::path::PathBuf;
@@ -156,6 +157,11 @@ fn run_inner(cli: &Cli) -> Result<(), Failure> {
         telemetry_hz: panel.telemetry_hz,
         video_fps: panel.video_fps,
         speed_scale: panel.speed_scale,
+        runner: tasks::RunnerConfig::beside_this_binary(
+            cli.config.clone(),
+            cli.namespace.clone(),
+            cli.arm_calib.clone(),
+        ),
     };
 
     let (links, ends) = bridge::links();

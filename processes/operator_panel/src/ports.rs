@@ -15,7 +15,7 @@ use iceoryx2::prelude::*;
 use shared_types::services::{self, Qos, ServiceNames};
 use shared_types::{
     ArmCommandV2, ArmStateV1, ArmStatusV2, BlockDetectionsV1, CameraFrameV1, GripperActionV2,
-    ProcessKind, TaskStatusV1, TrajectoryV2,
+    ProcessKind, TaskCommandV1, TaskStatusV2, TrajectoryV2,
 };
 
 /// A port could not be opened.
@@ -88,13 +88,15 @@ pub struct Ports {
     /// `arm/status`.
     pub status: Subscriber<ipc::Service, ArmStatusV2, ()>,
     /// `task/status`.
-    pub task: Subscriber<ipc::Service, TaskStatusV1, ()>,
+    pub task: Subscriber<ipc::Service, TaskStatusV2, ()>,
     /// `vision/blocks`.
     pub blocks: Subscriber<ipc::Service, BlockDetectionsV1, ()>,
     /// `camera/frame`, newest only, borrowed in place.
     pub frames: Subscriber<ipc::Service, CameraFrameV1, ()>,
     /// `arm/command`.
     pub command: Publisher<ipc::Service, ArmCommandV2, ()>,
+    /// `task/command`: pause, resume, cancel.
+    pub task_command: Publisher<ipc::Service, TaskCommandV1, ()>,
     /// The main loop's beat.
     pub heartbeat: proc_shell::Heartbeat,
 }
@@ -143,6 +145,7 @@ impl Ports {
                 false,
             )?,
             command: publisher(node, names.arm_command(), services::ARM_COMMAND_QOS)?,
+            task_command: publisher(node, names.task_command(), services::TASK_COMMAND_QOS)?,
             // The panel is an operator's tool like the CLI; the supervisor matches beats by pid.
             heartbeat: proc_shell::Heartbeat::open(node, names, ProcessKind::Cli).map_err(|e| {
                 PortError {

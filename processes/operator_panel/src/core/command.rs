@@ -39,6 +39,10 @@ pub enum Command {
     TeachClear,
     /// Play the table back: one plan from the present pose through every waypoint.
     Repeat,
+    /// Start a task: the panel runs a task planner for it.
+    TaskStart(crate::core::task::TaskLaunch),
+    /// Pause, resume or cancel the running task (on `task/command`).
+    Task(shared_types::TaskCommandKind),
 }
 
 /// `POST /api/teach-delete`: `{"index": I}`.
@@ -249,6 +253,13 @@ pub fn parse(
         "teach-delete" => Command::TeachDelete(body("/api/teach-delete", bytes)?),
         "teach-clear" => Command::TeachClear,
         "repeat" => Command::Repeat,
+        "task-start" => {
+            let r: crate::core::task::TaskStartRequest = body("/api/task-start", bytes)?;
+            Command::TaskStart(r.check()?)
+        }
+        "task-pause" => Command::Task(shared_types::TaskCommandKind::Pause),
+        "task-resume" => Command::Task(shared_types::TaskCommandKind::Resume),
+        "task-cancel" => Command::Task(shared_types::TaskCommandKind::Cancel),
         other => {
             return Err(RequestError::Unknown {
                 endpoint: format!("/api/{other}"),

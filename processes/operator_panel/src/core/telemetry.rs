@@ -3,7 +3,7 @@
 
 use kinematics::Arm;
 use serde::Serialize;
-use shared_types::{ArmStateV1, ArmStatusV2, BlockDetectionsV1, TaskStatusV1, faults};
+use shared_types::{ArmStateV1, ArmStatusV2, BlockDetectionsV1, TaskStatusV2, faults};
 
 /// A rate limiter on an injected clock: `due(now)` is true at most once a period.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -267,6 +267,8 @@ pub struct Telemetry {
     pub taught: Vec<super::teach::TaughtView>,
     /// The panel.
     pub panel: PanelView,
+    /// The task planners started from the page: the one running, how the last ended, its log.
+    pub run: super::task::RunView,
 }
 
 fn age_ms(now_ns: u64, stamp_ns: u64) -> f64 {
@@ -331,7 +333,7 @@ pub fn status_view(status: &ArmStatusV2, our_id: u64, now_ns: u64) -> StatusView
 }
 
 /// `task` for people, at `now_ns`.
-pub fn task_view(task: &TaskStatusV1, now_ns: u64) -> TaskView {
+pub fn task_view(task: &TaskStatusV2, now_ns: u64) -> TaskView {
     TaskView {
         age_ms: age_ms(now_ns, task.stamp_ns),
         task: task.task().ok().flatten().map_or("none", |t| t.name()),

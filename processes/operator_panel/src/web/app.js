@@ -69,6 +69,33 @@ function renderTaught(rows) {
     body.appendChild(tr);
   });
 }
+$("task-start").onclick = () => {
+  const task = $("task-kind").value;
+  const colors = task === "pick-stack" ? $("task-colors").value.split(",").map((c) => c.trim()).filter(Boolean) : [];
+  post("task-start", { task, colors });
+};
+$("task-pause").onclick = () => post("task-pause");
+$("task-resume").onclick = () => post("task-resume");
+$("task-cancel").onclick = () => post("task-cancel");
+let taskLogSeq = 0;
+function renderRun(run) {
+  if (!run) return;
+  let what = run.running ? `${run.running} running (pid ${run.pid})` : "none running";
+  if (run.last) {
+    const s = run.last.summary;
+    what += ` · last: ${run.last.task} ${run.last.outcome}` +
+      (s ? `, ${s.blocks_placed} placed in ${Number(s.duration_s).toFixed(1)} s` : "");
+  }
+  $("task-run").textContent = what;
+  const fresh = run.log.filter((l) => l.seq > taskLogSeq);
+  if (!fresh.length) return;
+  taskLogSeq = fresh[fresh.length - 1].seq;
+  const pre = $("task-log");
+  pre.textContent += fresh.map((l) => l.text).join("\n") + "\n";
+  const lines = pre.textContent.split("\n");
+  if (lines.length > 200) pre.textContent = lines.slice(-200).join("\n");
+  pre.scrollTop = pre.scrollHeight;
+}
 $("pump-on").onclick = () => post("pump", { on: true });
 $("pump-off").onclick = () => post("pump", { on: false });
 $("snap-rgb").href = withToken("/snapshot.jpg?view=rgb");
@@ -148,6 +175,7 @@ function render(t) {
     while (trail.length && trail[trail.length - 1][0] - trail[0][0] > 20) trail.shift();
   }
   renderTaught(t.taught || []);
+  renderRun(t.run);
   drawOverlay(t);
   drawPlot();
 }

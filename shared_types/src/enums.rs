@@ -198,6 +198,9 @@ wire_enum! {
         /// The arm calibration routine: three blocks stacked in turn at four sites, then a fit
         /// of the arm's zero offsets and link lengths.
         CalibrateArm = 4, "calibrate-arm";
+        /// One block of a colour picked and placed on the board where the operator says (the
+        /// panel's "click a block and a place").
+        Place = 5, "place";
     }
 }
 

@@ -9,7 +9,9 @@
 //!   holds (no plan) and stays within 0.3 deg for 1.5 s; `task-resume` goes on and the task
 //!   finishes: its summary (3 placed) and log lines reach the page's telemetry;
 //! - a line started and cancelled mid-motion: `cancelled`, the planner exits 3, the arm holds
-//!   and nobody holds the lease.
+//!   and nobody holds the lease;
+//! - a place task ("click a block and a place"): out of reach refused (422, the IK's reason),
+//!   then yellow moved to (120, 120) mm and seen there within 10 mm.
 //!
 //! Run `cargo build --release --workspace --bins` first (as `scripts/test` does).
 
@@ -238,5 +240,38 @@ fn tasks_start_pause_resume_and_cancel_from_the_panel() {
     );
     let (code, r) = post(&addr, "task-cancel", "");
     assert_eq!(code, 409, "{r}");
+
+    // "Click a block and a place": a place task, refused out of reach before anything starts.
+    let far = r#"{"task": "place", "colors": ["yellow"], "to_mm": [700, 0]}"#;
+    let (code, r) = post(&addr, "task-start", far);
+    assert_eq!(code, 422, "{r}");
+    assert!(r["error"].as_str().unwrap().contains("out of reach"), "{r}");
+    let near = r#"{"task": "place", "colors": ["yellow"], "to_mm": [120, 120]}"#;
+    let (code, r) = post(&addr, "task-start", near);
+    assert_eq!(code, 200, "{r}");
+    let done = wait_until(
+        &mut set,
+        &addr,
+        "the place done",
+        Duration::from_secs(120),
+        |t| t["run"]["last"]["task"] == "place",
+    );
+    let last = &done["run"]["last"];
+    assert_eq!(last["outcome"], "done", "{last}\n{}", set.tails(40));
+    assert_eq!(last["summary"]["blocks_placed"], 1, "{last}");
+    let yellow = done["blocks"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|b| b["color"] == "yellow")
+        .unwrap_or_else(|| panic!("no yellow seen: {}", done["blocks"]));
+    let (x, y) = (
+        yellow["x_mm"].as_f64().unwrap(),
+        yellow["y_mm"].as_f64().unwrap(),
+    );
+    assert!(
+        (x - 120.0).hypot(y - 120.0) < 10.0,
+        "yellow seen at ({x:.1}, {y:.1})"
+    );
     drop(set);
 }

@@ -643,10 +643,16 @@ impl Bridge {
                 "a task runs ({what}): pause or cancel it first"
             )));
         }
-        if self.state.is_none() {
+        let Some(state) = self.state else {
             return Err(CommandError::Unavailable(
                 "no arm/state from the servo loop: is it running?".into(),
             ));
+        };
+        if let Some([x, y]) = launch.to_mm {
+            // Refused here, with the IK's reason, before a planner starts.
+            self.cfg
+                .model
+                .reach_board(&state.position_rad, x, y, self.cfg.block_mm)?;
         }
         if self.gate.enabled() {
             // The planner needs the lease: the operator's motion switch gives it up.

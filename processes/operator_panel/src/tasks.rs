@@ -191,7 +191,7 @@ impl Runner {
             Some(0) => "done",
             Some(3) => "failed or cancelled",
             Some(1) => "bad input",
-            Some(2) => "iceoryx2 failed",
+            Some(2) => "iceoryx2 or its command line failed",
             Some(_) => "ended",
             None => "killed by a signal",
         };

@@ -21,6 +21,8 @@ pub enum TaskArg {
     /// The arm calibration: three blocks stacked in turn at four sites, then the arm's zero
     /// offsets and link errors fitted and written to `--write-arm-calib`.
     CalibrateArm,
+    /// One block of the colour `--colors` names set on the board at `--place-at X,Y`.
+    Place,
 }
 
 /// The rexarm task planner: reads vision/blocks, arm/state and arm/status, sends plans on
@@ -40,6 +42,9 @@ pub struct Args {
     /// pick-stack: the three colours, bottom first (default: the first three of [blocks] colors).
     #[arg(long, value_delimiter = ',')]
     pub colors: Vec<String>,
+    /// place: where the block goes, world x,y in mm.
+    #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
+    pub place_at: Vec<f64>,
     /// Write the task's account here at the end (JSON: task, success, order, duration_s,
     /// blocks_placed, max_misalignment_mm, dropped, ...), also when stopped by a signal.
     #[arg(long)]
@@ -102,6 +107,30 @@ impl Args {
             // The routine's stages are stack tasks; it is built by `job`.
             TaskArg::Stack | TaskArg::CalibrateArm => Ok(Task::Stack),
             TaskArg::Line => Ok(Task::Line),
+            TaskArg::Place => {
+                let color = match self.colors.as_slice() {
+                    [c] => c
+                        .trim()
+                        .parse::<BlockColor>()
+                        .map_err(|e| SetupError::Colors(e.to_string()))?,
+                    _ => {
+                        return Err(SetupError::Colors(format!(
+                            "--task place takes one colour in --colors, got {:?}",
+                            self.colors
+                        )));
+                    }
+                };
+                match self.place_at.as_slice() {
+                    [x, y] if x.is_finite() && y.is_finite() => Ok(Task::Place {
+                        color,
+                        xy_mm: [*x, *y],
+                    }),
+                    _ => Err(SetupError::Colors(format!(
+                        "--task place needs --place-at X,Y (world mm), got {:?}",
+                        self.place_at
+                    ))),
+                }
+            }
             TaskArg::PickStack => {
                 let colors: Vec<BlockColor> = if self.colors.is_empty() {
                     cfg.colors.iter().copied().take(3).collect()

@@ -13,7 +13,7 @@ use crate::config::PlannerConfig;
 use crate::scene::{Scene, Seen, dist};
 
 /// What the planner is asked to do.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Task {
     /// Task 3, "Stack 'em high": every colour of `[blocks] colors` in one stack, in order.
     Stack,
@@ -21,6 +21,13 @@ pub enum Task {
     Line,
     /// Task 1, "Pick 'n stack": three given colours stacked, bottom first.
     PickStack([BlockColor; 3]),
+    /// One block of `color` set on the board at `xy_mm` (world x, y), square to the axes.
+    Place {
+        /// Its colour.
+        color: BlockColor,
+        /// Where it goes, world x, y, mm.
+        xy_mm: [f64; 2],
+    },
 }
 
 impl Task {
@@ -30,12 +37,13 @@ impl Task {
             Self::Stack => TaskKind::Stack,
             Self::Line => TaskKind::Line,
             Self::PickStack(_) => TaskKind::PickStack,
+            Self::Place { .. } => TaskKind::Place,
         }
     }
 
     /// Whether the slots form one stack (each on the one before) rather than a row on the board.
     pub const fn stacked(&self) -> bool {
-        !matches!(self, Self::Line)
+        !matches!(self, Self::Line | Self::Place { .. })
     }
 
     /// The slots to fill, in order.
@@ -56,6 +64,12 @@ impl Task {
         match self {
             Self::Stack => stack(&cfg.colors),
             Self::PickStack(colors) => stack(colors),
+            Self::Place { color, xy_mm } => vec![Slot {
+                color: *color,
+                xy_mm: *xy_mm,
+                layer: 1,
+                yaw_rad: 0.0,
+            }],
             Self::Line => {
                 let line = &cfg.tuning.line;
                 let (sin, cos) = line.angle_rad.sin_cos();

@@ -147,6 +147,16 @@ pub enum RequestError {
         /// The IK's reason.
         reason: String,
     },
+    /// A place task's destination cannot be reached with the cup square to the board.
+    #[error("place at ({x_mm:.1}, {y_mm:.1}) mm: out of reach: {reason}")]
+    OutOfReach {
+        /// World x, mm.
+        x_mm: f64,
+        /// World y, mm.
+        y_mm: f64,
+        /// The IK's reason.
+        reason: String,
+    },
     /// The trajectory library refused the move.
     #[error("cannot plan the move: {reason}")]
     Plan {

@@ -99,6 +99,35 @@ impl MotionModel {
         Ok(best)
     }
 
+    /// Whether the cup can set a block of `block_mm` down at `(x_mm, y_mm)` on the board: a
+    /// top-down pose on the block's top face, in any quarter turn, inside the joint limits.
+    ///
+    /// # Errors
+    ///
+    /// [`RequestError::OutOfReach`] with the IK's reason.
+    pub fn reach_board(
+        &self,
+        present: &Joints,
+        x_mm: f64,
+        y_mm: f64,
+        block_mm: f64,
+    ) -> Result<(), RequestError> {
+        let at = [x_mm, y_mm, block_mm];
+        let mut last = String::from("no solution inside the joint limits");
+        for pose in kinematics::grasp::top_down_quarter_turns(at, 0.0) {
+            match ik::solve(&self.arm, &pose, present) {
+                Ok(s) if !s.as_slice().is_empty() => return Ok(()),
+                Ok(_) => {}
+                Err(e) => last = e.to_string(),
+            }
+        }
+        Err(RequestError::OutOfReach {
+            x_mm,
+            y_mm,
+            reason: last,
+        })
+    }
+
     /// The plan from `present` to `target` at `speed_scale` of each joint's speed limit, the pump
     /// kept as it is.
     ///
@@ -203,6 +232,20 @@ mod tests {
         assert!(
             e.to_string().starts_with("jog of joint 2 (elbow) to ")
                 && e.to_string().contains("beyond its limits"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn a_place_on_the_board_is_checked_for_reach() {
+        let m = model();
+        m.reach_board(&SOME_POSE, 150.0, 100.0, 35.0).unwrap();
+        let e = m
+            .reach_board(&SOME_POSE, 700.0, 0.0, 35.0)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.starts_with("place at (700.0, 0.0) mm: out of reach: "),
             "{e}"
         );
     }

@@ -18,23 +18,28 @@ pub const TASK_ANSWER_TIMEOUT_NS: u64 = 2_000_000_000;
 pub const LOG_LINES: usize = 200;
 
 /// `POST /api/task-start`: `{"task": "stack"|"line"|"pick-stack", "colors": [...]}`.
-#[derive(Debug, Clone, PartialEq, Eq, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct TaskStartRequest {
     /// The task's name.
     pub task: String,
-    /// pick-stack only: three distinct colours, bottom first.
+    /// pick-stack: three distinct colours, bottom first; place: one.
     #[serde(default)]
     pub colors: Vec<String>,
+    /// place only: where the block goes, world x, y, mm.
+    #[serde(default)]
+    pub to_mm: Option<[f64; 2]>,
 }
 
 /// A task the panel may start, checked.
-#[derive(Debug, Clone, PartialEq, Eq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct TaskLaunch {
     /// Which.
     pub task: TaskKind,
-    /// pick-stack's colours, bottom first (empty otherwise).
+    /// pick-stack's colours, bottom first; place's one (empty otherwise).
     pub colors: Vec<BlockColor>,
+    /// place: where the block goes, world x, y, mm.
+    pub to_mm: Option<[f64; 2]>,
 }
 
 impl TaskStartRequest {
@@ -58,7 +63,7 @@ impl TaskStartRequest {
                 bad(
                     "task_start.task",
                     format!("{:?}", self.task),
-                    "not a task (stack, line, pick-stack)",
+                    "not a task (stack, line, pick-stack, place)",
                 )
             })?;
         let mut colors = Vec::new();
@@ -72,7 +77,14 @@ impl TaskStartRequest {
             colors.push(color);
         }
         match (task, colors.len()) {
-            (TaskKind::PickStack, 3) => {}
+            (TaskKind::PickStack, 3) | (TaskKind::Place, 1) => {}
+            (TaskKind::Place, n) => {
+                return Err(bad(
+                    "task_start.colors",
+                    n.to_string(),
+                    "place takes one colour (the block to move)",
+                ));
+            }
             (TaskKind::PickStack, n) => {
                 return Err(bad(
                     "task_start.colors",
@@ -85,11 +97,33 @@ impl TaskStartRequest {
                 return Err(bad(
                     "task_start.colors",
                     n.to_string(),
-                    "only pick-stack takes colours",
+                    "only pick-stack and place take colours",
                 ));
             }
         }
-        Ok(TaskLaunch { task, colors })
+        let to_mm = match (task, self.to_mm) {
+            (TaskKind::Place, Some(xy)) if xy.iter().all(|v| v.is_finite()) => Some(xy),
+            (TaskKind::Place, given) => {
+                return Err(bad(
+                    "task_start.to_mm",
+                    format!("{given:?}"),
+                    "place needs [x, y], world mm",
+                ));
+            }
+            (_, None) => None,
+            (_, Some(xy)) => {
+                return Err(bad(
+                    "task_start.to_mm",
+                    format!("{xy:?}"),
+                    "only place takes a destination",
+                ));
+            }
+        };
+        Ok(TaskLaunch {
+            task,
+            colors,
+            to_mm,
+        })
     }
 }
 
@@ -116,6 +150,9 @@ impl TaskLaunch {
         if !self.colors.is_empty() {
             let names: Vec<&str> = self.colors.iter().map(|c| c.name()).collect();
             a.extend(["--colors".to_owned(), names.join(",")]);
+        }
+        if let Some([x, y]) = self.to_mm {
+            a.extend(["--place-at".to_owned(), format!("{x:.1},{y:.1}")]);
         }
         if let Some(f) = arm_calib {
             a.extend(["--arm-calib".to_owned(), f.display().to_string()]);
@@ -282,6 +319,7 @@ mod tests {
         TaskStartRequest {
             task: task.to_owned(),
             colors: colors.iter().map(|&c| c.to_owned()).collect(),
+            to_mm: None,
         }
     }
 
@@ -327,7 +365,28 @@ mod tests {
         let e = req("line", &["mauve"]).check().unwrap_err().to_string();
         assert!(e.contains("\"mauve\"") && e.contains("BlockColor"), "{e}");
         let e = req("line", &["red"]).check().unwrap_err().to_string();
-        assert!(e.contains("only pick-stack takes colours"), "{e}");
+        assert!(e.contains("only pick-stack and place take colours"), "{e}");
+        let place = TaskStartRequest {
+            to_mm: Some([100.0, -50.0]),
+            ..req("place", &["yellow"])
+        };
+        let l = place.check().unwrap();
+        let a = l.planner_args(Path::new("c.toml"), "ns", None, Path::new("s.json"));
+        assert!(
+            a.join(" ")
+                .ends_with("--colors yellow --place-at 100.0,-50.0"),
+            "{a:?}"
+        );
+        let e = req("place", &["yellow"]).check().unwrap_err().to_string();
+        assert!(e.contains("task_start.to_mm = None: place needs"), "{e}");
+        let e = TaskStartRequest {
+            to_mm: Some([1.0, 2.0]),
+            ..req("stack", &[])
+        }
+        .check()
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("only place takes a destination"), "{e}");
     }
 
     fn status(step: TaskStep, stamp_ns: u64) -> TaskStatusV2 {

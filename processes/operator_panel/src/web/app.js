@@ -240,6 +240,33 @@ function pointer(view) {
   };
 }
 $("overlay").onmousemove = pointer("rgb");
+// Click a block, then a spot on the board: a place task (the panel checks the reach first).
+const PICK_HINT = "click a block in the RGB view, then the spot on the board: a place task moves it there";
+let chosen = null;
+$("overlay").onclick = async (e) => {
+  const r = e.target.getBoundingClientRect();
+  const u = ((e.clientX - r.left) / r.width) * 640, v = ((e.clientY - r.top) / r.height) * 480;
+  if (!chosen) {
+    let best = null;
+    for (const b of (last ? last.blocks : [])) {
+      const d = Math.hypot(b.u_px - u, b.v_px - v);
+      if (d < 30 && (!best || d < best.d)) best = { d, color: b.color };
+    }
+    if (!best) { log("place: click on a block first (none within 30 px)", true); return; }
+    chosen = best.color;
+    $("pick-hint").textContent = `${chosen} chosen: now click where it goes (click a block again to choose another)`;
+    return;
+  }
+  const color = chosen;
+  chosen = null;
+  $("pick-hint").textContent = PICK_HINT;
+  try {
+    const res = await fetch(withToken(`/api/pixel?view=rgb&u=${Math.round(u)}&v=${Math.round(v)}`));
+    const p = await res.json();
+    if (!p.world_mm) { log("place: no world coordinates there: " + (p.note || p.error), true); return; }
+    post("task-start", { task: "place", colors: [color], to_mm: [Number(p.world_mm[0].toFixed(1)), Number(p.world_mm[1].toFixed(1))] });
+  } catch (err) { log("place: " + err, true); }
+};
 $("depth").onmousemove = pointer("depth");
 
 function connect() {

@@ -330,6 +330,29 @@ fn the_cli_parses_and_checks_colours() {
         args.task(&cfg).expect("valid"),
         Task::PickStack([BlockColor::Black, BlockColor::Red, BlockColor::Orange])
     );
+    // place: one colour and a spot, as the operator panel writes them.
+    let place = |extra: &[&str]| {
+        let mut a = vec!["task_planner", "--task", "place"];
+        a.extend_from_slice(extra);
+        crate::Args::parse_from(a).task(&cfg)
+    };
+    assert_eq!(
+        place(&["--colors", "yellow", "--place-at", "120.0,-80.5"]).expect("valid"),
+        Task::Place {
+            color: BlockColor::Yellow,
+            xy_mm: [120.0, -80.5]
+        }
+    );
+    let e = place(&["--colors", "yellow"]).unwrap_err().to_string();
+    assert!(e.contains("--place-at X,Y"), "{e}");
+    let e = place(&["--colors", "yellow,red", "--place-at", "1,2"])
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("one colour"), "{e}");
+    let e = place(&["--colors", "yellow", "--place-at", "1,2,3"])
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("--place-at X,Y"), "{e}");
 }
 
 #[test]

@@ -87,9 +87,10 @@ pub struct Routine {
 /// [`EvalError`] when the routine or the fit failed.
 pub fn calibrate_arm(ctx: &RunContext<'_>, cell_seed: u64) -> Result<Routine, EvalError> {
     let routine = ArmCalibrator::new(ctx.planner.clone(), 1).map_err(EvalError::Cell)?;
+    // With `--trace`, a routine that fails prints its trace (the planner's log and the world's
+    // events) to stderr: the calibration has no scene report of its own.
     let ctx = RunContext {
         timeout_ns: ROUTINE_TIMEOUT_NS,
-        trace: false,
         ..*ctx
     };
     let spec = SceneSpec {
@@ -103,6 +104,11 @@ pub fn calibrate_arm(ctx: &RunContext<'_>, cell_seed: u64) -> Result<Routine, Ev
             "the calibration came back as a task".to_owned(),
         ));
     };
+    if ctx.trace && !matches!(routine.result(), Some(Ok(_))) {
+        for line in &outcome.trace {
+            eprintln!("arm calibration: {line}");
+        }
+    }
     match routine.result() {
         Some(Ok(fit)) => Ok(Routine {
             fit: fit.clone(),

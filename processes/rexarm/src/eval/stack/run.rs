@@ -457,6 +457,7 @@ fn judge(e: &Ending<'_>) -> (bool, String) {
 pub fn target_colors(ctx: &RunContext<'_>) -> Vec<BlockColor> {
     match ctx.task {
         Task::PickStack(c) => c.to_vec(),
+        Task::Place { color, .. } => vec![color],
         Task::Stack | Task::Line => ctx.planner.colors.clone(),
     }
 }

@@ -96,6 +96,43 @@ pub fn check_world(
                 detail,
             }
         }
+        Task::Place { color, xy_mm } => {
+            // The block of that colour nearest the spot, free and on the board there.
+            let best = world
+                .blocks()
+                .filter(|b| b.color == color && !b.held)
+                .map(|b| {
+                    let off = (b.centre_mm[0] - xy_mm[0]).hypot(b.centre_mm[1] - xy_mm[1]);
+                    (off, b.tilt_rad.to_degrees())
+                })
+                .min_by(|a, b| a.0.total_cmp(&b.0));
+            let (agrees, detail, tilt) = match best {
+                Some((off, tilt)) if off <= LINE_TOLERANCE_MM && tilt <= MAX_TILT_DEG => (
+                    true,
+                    format!(
+                        "{color} is {off:.1} mm from ({:.0}, {:.0})",
+                        xy_mm[0], xy_mm[1]
+                    ),
+                    tilt,
+                ),
+                Some((off, tilt)) => (
+                    false,
+                    format!(
+                        "{color} is {off:.1} mm from ({:.0}, {:.0}), tilted {tilt:.1} deg",
+                        xy_mm[0], xy_mm[1]
+                    ),
+                    tilt,
+                ),
+                None => (false, format!("no free {color} block"), 0.0),
+            };
+            WorldCheck {
+                agrees,
+                stack: if agrees { vec![color] } else { Vec::new() },
+                max_misalignment_mm: None,
+                max_tilt_deg: tilt,
+                detail,
+            }
+        }
         Task::Line => {
             let line = cfg.tuning.line;
             let (sin, cos) = line.angle_rad.sin_cos();

@@ -13,6 +13,10 @@
 //! - a place task ("click a block and a place"): out of reach refused (422, the IK's reason),
 //!   then yellow moved to (120, 120) mm and seen there within 10 mm.
 //!
+//! And in a real browser (Debian's headless chromium over the DevTools protocol): two mouse
+//! clicks on the RGB view, on the yellow block and then on the stack site, start a place task
+//! that moves the yellow block there.
+//!
 //! Run `cargo build --release --workspace --bins` first (as `scripts/test` does).
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
@@ -22,6 +26,7 @@ use std::time::{Duration, Instant};
 use system_tests::SupervisedSet;
 
 mod common;
+use common::chromium::{self, Browser};
 use common::panel::request;
 
 fn telemetry(addr: &str) -> serde_json::Value {
@@ -73,12 +78,12 @@ fn step(t: &serde_json::Value) -> &str {
     t["task"]["step"].as_str().unwrap_or("")
 }
 
-#[test]
-fn tasks_start_pause_resume_and_cancel_from_the_panel() {
-    let names = shared_types::services::ServiceNames::isolated("panel-tasks").unwrap();
-    let dir = tempfile::tempdir().unwrap();
+/// The supervised set of scene 2 without its planner, the panel on port 0, its first detections
+/// in; the set and the panel's address.
+fn start(tag: &str, dir: &std::path::Path) -> (SupervisedSet, String) {
+    let names = shared_types::services::ServiceNames::isolated(tag).unwrap();
     let mut set = SupervisedSet::start(
-        dir.path(),
+        dir,
         names.namespace(),
         &[
             "--no-planner",
@@ -101,6 +106,25 @@ fn tasks_start_pause_resume_and_cancel_from_the_panel() {
         Duration::from_secs(30),
         |t| t["blocks"].as_array().is_some_and(|b| !b.is_empty()) && t["arm"]["mode"] == "holding",
     );
+    (set, addr)
+}
+
+/// Where the block of `color` is in the telemetry: world x, y (mm) and its RGB pixel.
+fn block(t: &serde_json::Value, color: &str) -> ([f64; 2], [f64; 2]) {
+    let b = t["blocks"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|b| b["color"] == color)
+        .unwrap_or_else(|| panic!("no {color} seen: {}", t["blocks"]));
+    let f = |k: &str| b[k].as_f64().unwrap();
+    ([f("x_mm"), f("y_mm")], [f("u_px"), f("v_px")])
+}
+
+#[test]
+fn tasks_start_pause_resume_and_cancel_from_the_panel() {
+    let dir = tempfile::tempdir().unwrap();
+    let (mut set, addr) = start("panel-tasks", dir.path());
 
     // Bad input: refused before anything starts.
     let (code, r) = post(&addr, "task-start", r#"{"task": "dance"}"#);
@@ -259,19 +283,78 @@ fn tasks_start_pause_resume_and_cancel_from_the_panel() {
     let last = &done["run"]["last"];
     assert_eq!(last["outcome"], "done", "{last}\n{}", set.tails(40));
     assert_eq!(last["summary"]["blocks_placed"], 1, "{last}");
-    let yellow = done["blocks"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .find(|b| b["color"] == "yellow")
-        .unwrap_or_else(|| panic!("no yellow seen: {}", done["blocks"]));
-    let (x, y) = (
-        yellow["x_mm"].as_f64().unwrap(),
-        yellow["y_mm"].as_f64().unwrap(),
-    );
+    let ([x, y], _) = block(&done, "yellow");
     assert!(
         (x - 120.0).hypot(y - 120.0) < 10.0,
         "yellow seen at ({x:.1}, {y:.1})"
     );
+    drop(set);
+}
+
+/// Clicks the page at RGB pixel (u, v) of the camera view, as a mouse does.
+fn click_rgb(browser: &mut Browser, [u, v]: [f64; 2]) {
+    let at = browser.eval(&format!(
+        r#"(() => {{ const o = document.getElementById("overlay");
+          o.scrollIntoView({{block: "center"}});
+          const r = o.getBoundingClientRect();
+          return [r.left + {u} / 640 * r.width, r.top + {v} / 480 * r.height]; }})()"#
+    ));
+    let (x, y) = (at[0].as_f64().unwrap(), at[1].as_f64().unwrap());
+    for kind in ["mousePressed", "mouseReleased"] {
+        browser.call(
+            "Input.dispatchMouseEvent",
+            serde_json::json!({"type": kind, "x": x, "y": y, "button": "left", "clickCount": 1}),
+        );
+    }
+}
+
+#[test]
+fn a_click_on_a_block_and_one_on_the_board_move_it_there_in_a_browser() {
+    chromium::executable();
+    let dir = tempfile::tempdir().unwrap();
+    let (mut set, addr) = start("panel-click", dir.path());
+    let info = request(&addr, "GET", "/api/info", &[], "").json();
+    let xy = |v: &serde_json::Value| [v[0].as_f64().unwrap(), v[1].as_f64().unwrap()];
+    let (site_px, site_mm) = (xy(&info["stack_site_px"]), xy(&info["stack_site_mm"]));
+    let mut browser = Browser::launch(dir.path(), 1280, 900);
+    browser.open(&format!("http://{addr}/"));
+    let probe = r##"(() => { const $ = (id) => document.getElementById(id);
+      if (!$("pick-hint") || typeof last === "undefined" || !last) return null;
+      return { hint: $("pick-hint").textContent, blocks: last.blocks.length,
+        log: [...document.querySelectorAll("#log li")].map((li) => li.textContent) }; })()"##;
+    browser.wait_for(probe, Duration::from_secs(15), |p| {
+        p["blocks"].as_u64().is_some_and(|n| n > 0)
+    });
+    let (_, yellow_px) = block(&telemetry(&addr), "yellow");
+    click_rgb(&mut browser, yellow_px);
+    browser.wait_for(probe, Duration::from_secs(5), |p| {
+        p["hint"]
+            .as_str()
+            .is_some_and(|h| h.starts_with("yellow chosen"))
+    });
+    click_rgb(&mut browser, site_px);
+    let page = browser.wait_for(probe, Duration::from_secs(10), |p| {
+        p["log"].as_array().is_some_and(|l| {
+            l.iter()
+                .any(|e| e.as_str().unwrap().contains("task-start: place started"))
+        })
+    });
+    println!("the page after the clicks: {page:#}");
+    let done = wait_until(
+        &mut set,
+        &addr,
+        "the place done",
+        Duration::from_secs(120),
+        |t| t["run"]["last"]["task"] == "place",
+    );
+    let last = &done["run"]["last"];
+    assert_eq!(last["outcome"], "done", "{last}\n{}", set.tails(40));
+    let ([x, y], _) = block(&done, "yellow");
+    let off = (x - site_mm[0]).hypot(y - site_mm[1]);
+    assert!(
+        off < 10.0,
+        "yellow seen at ({x:.1}, {y:.1}), {off:.1} mm from the site"
+    );
+    drop(browser);
     drop(set);
 }

@@ -55,6 +55,9 @@ pub struct PixelInfo {
     pub depth_raw: Option<u16>,
     /// World x, y, z of the surface seen there, mm; `None` without a calibration or a reading.
     pub world_mm: Option<[f64; 3]>,
+    /// RGB view: where the pixel's ray meets the board's plane (z = 0), world x, y, mm: a spot
+    /// on the board whether or not the depth camera reads it (a shadow at a tower's foot).
+    pub board_mm: Option<[f64; 2]>,
     /// Why there is no world point, if there is none.
     pub note: Option<String>,
 }
@@ -108,6 +111,7 @@ pub fn pixel_info(
             v_px: v,
             depth_raw,
             world_mm: None,
+            board_mm: None,
             note: Some("no camera calibration loaded (operator_panel --calib FILE)".into()),
         });
     };
@@ -149,11 +153,16 @@ pub fn pixel_info(
     let note = world
         .is_none()
         .then(|| "no depth reading there (shadow or edge)".to_owned());
+    let board_mm = match view {
+        View::Rgb => cal.rgb_to_world(uf, vf, 0.0).map(|(x, y)| [x, y]),
+        View::Depth => None,
+    };
     Ok(PixelInfo {
         u_px: u,
         v_px: v,
         depth_raw: raw,
         world_mm: world,
+        board_mm,
         note,
     })
 }
@@ -181,6 +190,7 @@ mod tests {
         );
         let p = pixel_info(View::Depth, 10, 20, &depth, None).unwrap();
         assert_eq!(p.depth_raw, Some(700));
-        assert!(p.world_mm.is_none() && p.note.unwrap().contains("--calib"));
+        assert!(p.world_mm.is_none() && p.board_mm.is_none());
+        assert!(p.note.unwrap().contains("--calib"));
     }
 }

@@ -152,7 +152,8 @@ impl TaskLaunch {
             a.extend(["--colors".to_owned(), names.join(",")]);
         }
         if let Some([x, y]) = self.to_mm {
-            a.extend(["--place-at".to_owned(), format!("{x:.1},{y:.1}")]);
+            // One argument with `=`: a negative x must not read as a flag.
+            a.push(format!("--place-at={x:.1},{y:.1}"));
         }
         if let Some(f) = arm_calib {
             a.extend(["--arm-calib".to_owned(), f.display().to_string()]);
@@ -367,14 +368,14 @@ mod tests {
         let e = req("line", &["red"]).check().unwrap_err().to_string();
         assert!(e.contains("only pick-stack and place take colours"), "{e}");
         let place = TaskStartRequest {
-            to_mm: Some([100.0, -50.0]),
+            to_mm: Some([-100.0, -50.0]),
             ..req("place", &["yellow"])
         };
         let l = place.check().unwrap();
         let a = l.planner_args(Path::new("c.toml"), "ns", None, Path::new("s.json"));
         assert!(
             a.join(" ")
-                .ends_with("--colors yellow --place-at 100.0,-50.0"),
+                .ends_with("--colors yellow --place-at=-100.0,-50.0"),
             "{a:?}"
         );
         let e = req("place", &["yellow"]).check().unwrap_err().to_string();

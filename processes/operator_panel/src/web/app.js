@@ -263,8 +263,9 @@ $("overlay").onclick = async (e) => {
   try {
     const res = await fetch(withToken(`/api/pixel?view=rgb&u=${Math.round(u)}&v=${Math.round(v)}`));
     const p = await res.json();
-    if (!p.world_mm) { log("place: no world coordinates there: " + (p.note || p.error), true); return; }
-    post("task-start", { task: "place", colors: [color], to_mm: [Number(p.world_mm[0].toFixed(1)), Number(p.world_mm[1].toFixed(1))] });
+    // The spot on the board under the click (the ray meeting the board: no depth needed).
+    if (!p.board_mm) { log("place: no board spot there: " + (p.note || p.error), true); return; }
+    post("task-start", { task: "place", colors: [color], to_mm: [Number(p.board_mm[0].toFixed(1)), Number(p.board_mm[1].toFixed(1))] });
   } catch (err) { log("place: " + err, true); }
 };
 $("depth").onmousemove = pointer("depth");

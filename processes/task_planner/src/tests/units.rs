@@ -343,6 +343,14 @@ fn the_cli_parses_and_checks_colours() {
             xy_mm: [120.0, -80.5]
         }
     );
+    // As the panel writes it: one argument, so a negative x is no flag.
+    assert_eq!(
+        place(&["--colors", "yellow", "--place-at=-150.5,0.3"]).expect("valid"),
+        Task::Place {
+            color: BlockColor::Yellow,
+            xy_mm: [-150.5, 0.3]
+        }
+    );
     let e = place(&["--colors", "yellow"]).unwrap_err().to_string();
     assert!(e.contains("--place-at X,Y"), "{e}");
     let e = place(&["--colors", "yellow,red", "--place-at", "1,2"])

@@ -8,6 +8,8 @@
 //! - both camera views draw frames, and the RGB one is not a single colour;
 //! - STOP and E-STOP are in view, on top (nothing covers their middle), and STOP clicked in the
 //!   page reaches the servo loop (the page's message log shows the panel's answer);
+//! - E-STOP clicked drops the torque (the arm `estopped`), the way back appears, and its
+//!   "torque on, holding the present pose" brings the arm back to `holding`;
 //! - a screenshot (1280 x 900) is a PNG with many colours, saved in the test's temp dir (and
 //!   copied to `$REXARM_PAGE_SCREENSHOT` when that is set).
 //!
@@ -176,6 +178,43 @@ fn the_page_shows_the_live_arm_and_its_stop_buttons_in_a_browser() {
         .find(|e| e[0].as_str().unwrap().contains("stop: "))
         .unwrap();
     assert_ne!(answer[1], "err", "STOP from the page refused: {answer}");
+
+    // E-STOP clicked in the page drops the torque (latched); the way back appears, and its
+    // "torque on, holding the present pose" brings the arm back to holding, no restart.
+    browser.eval(r#"document.getElementById("estop").click()"#);
+    let mode = |addr: &str| {
+        request(addr, "GET", "/api/telemetry", &[], "").json()["arm"]["mode"]
+            .as_str()
+            .unwrap_or("")
+            .to_owned()
+    };
+    let start = std::time::Instant::now();
+    while mode(&addr) != "estopped" {
+        assert!(
+            start.elapsed() < Duration::from_secs(5),
+            "no e-stop: {}",
+            mode(&addr)
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let recover = r#"(() => { const r = document.getElementById("recover");
+      return { hidden: r.hidden, why: document.getElementById("recover-why").textContent }; })()"#;
+    let shown = browser.wait_for(recover, Duration::from_secs(5), |r| r["hidden"] == false);
+    assert!(
+        shown["why"].as_str().unwrap().contains("estopped"),
+        "{shown}"
+    );
+    browser.eval(r#"document.getElementById("torque-on").click()"#);
+    let start = std::time::Instant::now();
+    while mode(&addr) != "holding" {
+        assert!(
+            start.elapsed() < Duration::from_secs(5),
+            "not back: {}",
+            mode(&addr)
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    browser.wait_for(recover, Duration::from_secs(5), |r| r["hidden"] == true);
 
     // What the user sees, as a picture: the bar, the camera views, the arm's table.
     let png = browser.screenshot_png();

@@ -355,6 +355,11 @@ fn a_click_on_a_block_and_one_on_the_board_move_it_there_in_a_browser() {
         off < 10.0,
         "yellow seen at ({x:.1}, {y:.1}), {off:.1} mm from the site"
     );
+    // The page as the operator saw it, for the README (`REXARM_PAGE_SCREENSHOT=FILE`).
+    if let Some(keep) = std::env::var_os("REXARM_PAGE_SCREENSHOT") {
+        browser.eval("window.scrollTo(0, 0)");
+        std::fs::write(keep, browser.screenshot_png()).unwrap();
+    }
     drop(browser);
     drop(set);
 }

@@ -106,7 +106,7 @@ impl Operator {
             (TaskStep::Cancelled, format!("cancelled by {by}"))
         } else if let Some(p) = &self.paused {
             let for_s = now_ns.saturating_sub(p.since_ns) as f64 / 1e9;
-            let was = TaskStep::from_wire(last.step, "step").map_or("?", TaskStep::name);
+            let was = last.step().map_or("?", TaskStep::name);
             (
                 TaskStep::Paused,
                 format!("paused by {} for {for_s:.1} s (was {was})", p.by),

@@ -206,7 +206,7 @@ pub fn run(args: &Args) -> Result<(), RunError> {
                         )?;
                     }
                     if let Some(status) = operator.status(now_ns, &last_status) {
-                        publish_status(&status_pub, status);
+                        publish_status(&status_pub, status, names.task_status());
                     }
                     // The step in flight, if any, ends first (its plan is not sent).
                     if let Some(Job::Task(p)) = worker.join() {
@@ -247,7 +247,7 @@ pub fn run(args: &Args) -> Result<(), RunError> {
                 }
             }
             if done.finished {
-                publish_status(&status_pub, out.status);
+                publish_status(&status_pub, out.status, names.task_status());
                 let release = commander.command(now_ns, ArmCommandKind::ReleaseLease);
                 send(&command_pub, release, names.arm_command())?;
                 let message = out.status.message().unwrap_or("").to_owned();
@@ -274,7 +274,7 @@ pub fn run(args: &Args) -> Result<(), RunError> {
             if publish_now {
                 last_status_ns = now_ns;
                 if let Some(status) = operator.status(now_ns, &last_status) {
-                    publish_status(&status_pub, status);
+                    publish_status(&status_pub, status, names.task_status());
                 }
             }
             continue;
@@ -284,7 +284,7 @@ pub fn run(args: &Args) -> Result<(), RunError> {
             // Restamped: a planner deep in a long step is still there.
             let mut fresh = last_status;
             fresh.stamp_ns = now_ns;
-            publish_status(&status_pub, fresh);
+            publish_status(&status_pub, fresh, names.task_status());
         }
         // Without the lease the arm is not ours: the planner waits as for an absent arm.
         let holds = status.as_ref().is_some_and(|s| commander.holds(s));
@@ -363,14 +363,13 @@ fn write_arm_calibration(args: &Args, c: &ArmCalibrator) -> Result<(), RunError>
 }
 
 /// Publishes a status; a failure is logged (the task goes on).
-fn publish_status(port: &Publisher<ipc::Service, TaskStatusV2, ()>, status: TaskStatusV2) {
-    let sent = port
-        .loan_uninit()
-        .map(|sample| sample.write_payload(status).send());
-    match sent {
-        Ok(Ok(_)) => {}
-        Ok(Err(e)) => tracing::warn!("task/status not sent: {e:?}"),
-        Err(e) => tracing::warn!("task/status not loaned: {e:?}"),
+fn publish_status(
+    port: &Publisher<ipc::Service, TaskStatusV2, ()>,
+    status: TaskStatusV2,
+    name: &ServiceName,
+) {
+    if let Err(e) = send(port, status, name) {
+        tracing::warn!("task/status not sent: {e}");
     }
 }
 

@@ -95,3 +95,50 @@ fn bad_options_exit_1_with_a_message() {
     let o = rexarm(&["eval", "detect", "--scenes-per-rig", "0"]);
     assert_eq!(o.status.code(), Some(1));
 }
+
+#[test]
+fn eval_motion_reports_every_strategy_and_draws_the_seed_figures() {
+    let dir = tempfile::tempdir().unwrap();
+    let plot = dir.path().join("plots");
+    let out = rexarm(&[
+        "eval",
+        "motion",
+        "--speeds",
+        "2.5",
+        "--json",
+        "--plot",
+        plot.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
+    let runs = v.as_array().unwrap();
+    let names: Vec<&str> = runs
+        .iter()
+        .map(|r| r["strategy"].as_str().unwrap())
+        .collect();
+    assert_eq!(
+        names,
+        [
+            "linear",
+            "cubic-setpoints",
+            "cubic-limited",
+            "cubic-lookahead",
+            "cell"
+        ]
+    );
+    for r in runs {
+        assert!(r["stops"].as_u64().unwrap() >= 1, "{r}");
+        assert!(r["peak_speed_mm_s"].as_f64().unwrap() > 100.0, "{r}");
+    }
+    for name in ["motion-path-2.5.png", "motion-speed-2.5.png"] {
+        let bytes = std::fs::read(plot.join(name)).unwrap();
+        assert_eq!(&bytes[..4], b"\x89PNG", "{name}");
+    }
+    let bad = rexarm(&["eval", "motion", "--speeds", "0"]);
+    assert_eq!(bad.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("--speeds"));
+}

@@ -8,6 +8,8 @@
 pub mod detect;
 pub mod lab;
 mod merge_cmd;
+pub mod motion;
+mod motion_cmd;
 pub mod parallax;
 pub mod score;
 pub mod stack;
@@ -15,6 +17,7 @@ mod stack_cmd;
 pub mod truth;
 
 pub use merge_cmd::EvalMergeArgs;
+pub use motion_cmd::EvalMotionArgs;
 pub use stack_cmd::EvalStackArgs;
 
 use std::fmt::Write as _;
@@ -88,6 +91,10 @@ pub enum EvalCommand {
     /// The shards of one `eval stack` run (`--shard K/N --out FILE`, on any machines) merged
     /// into the run's report: `--out` byte for byte what the run on one machine writes.
     Merge(EvalMergeArgs),
+    /// The seed's Figs. 4-6 on the virtual servos: one pick-and-place path commanded five ways
+    /// (linear, cubic setpoints, cubic speed-limited, cubic with lookahead, the cell's own),
+    /// its stops, vibration and lag.
+    Motion(EvalMotionArgs),
 }
 
 impl EvalCommand {
@@ -97,6 +104,7 @@ impl EvalCommand {
             Self::Detect(a) => a.json,
             Self::Stack(a) => a.json,
             Self::Merge(a) => a.json,
+            Self::Motion(a) => a.json,
         }
     }
 }
@@ -124,6 +132,7 @@ pub fn eval(config: &Path, args: &EvalArgs) -> Result<String, CliError> {
         EvalCommand::Detect(a) => eval_detect(config, a),
         EvalCommand::Stack(a) => stack_cmd::eval_stack(config, a),
         EvalCommand::Merge(a) => merge_cmd::eval_merge(a),
+        EvalCommand::Motion(a) => motion_cmd::eval_motion(config, a),
     }
 }
 

@@ -201,6 +201,8 @@ wire_enum! {
         /// One block of a colour picked and placed on the board where the operator says (the
         /// panel's "click a block and a place").
         Place = 5, "place";
+        /// "To the sky": as many blocks as the arm can stack in one tower, any colours.
+        Sky = 6, "sky";
     }
 }
 

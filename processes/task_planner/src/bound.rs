@@ -74,7 +74,16 @@ pub fn task_bound(
     let motion = MotionPlanner::new(cfg, &scene);
     // Cheapest time to reach each pose of the last layer, and the poses.
     let mut layer: Vec<(f64, Joints)> = vec![(0.0, *start_q)];
-    let slots = task.slots(cfg);
+    // The sky's layers: the blocks in view nearest the site, as high as the arm reaches.
+    let slots = if task == Task::Sky {
+        let seen = Scene {
+            frame_stamp_ns: 0,
+            blocks: blocks.to_vec(),
+        };
+        crate::core::sky_slots(&[], &seen, cfg, crate::core::reachable_layers(cfg), &[])
+    } else {
+        task.slots(cfg)
+    };
     let mut dwell_s = 0.0;
     for (index, slot) in slots.iter().enumerate() {
         let dest = Dest {

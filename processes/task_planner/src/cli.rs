@@ -23,6 +23,8 @@ pub enum TaskArg {
     CalibrateArm,
     /// One block of the colour `--colors` names set on the board at `--place-at X,Y`.
     Place,
+    /// "To the sky": as many blocks as the arm can place in one tower, any colours.
+    Sky,
 }
 
 /// The rexarm task planner: reads vision/blocks, arm/state and arm/status, sends plans on
@@ -107,6 +109,7 @@ impl Args {
             // The routine's stages are stack tasks; it is built by `job`.
             TaskArg::Stack | TaskArg::CalibrateArm => Ok(Task::Stack),
             TaskArg::Line => Ok(Task::Line),
+            TaskArg::Sky => Ok(Task::Sky),
             TaskArg::Place => {
                 let color = match self.colors.as_slice() {
                     [c] => c

@@ -29,7 +29,9 @@ mod cli;
 mod shell;
 
 pub use crate::calibrate::{ArmCalibrationFile, ArmCalibrator};
-pub use crate::core::{Inputs, Outputs, PlanOut, Planner, TaskSummary};
+pub use crate::core::{
+    Inputs, Outputs, PlanOut, Planner, SkyLimit, TaskSummary, reachable_layers, sky_slots,
+};
 pub use cli::{Args, TaskArg};
 pub use config::{LineSpec, PlannerConfig, Rect, Tuning};
 pub use error::{MotionError, SetupError};

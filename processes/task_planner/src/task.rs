@@ -28,6 +28,10 @@ pub enum Task {
         /// Where it goes, world x, y, mm.
         xy_mm: [f64; 2],
     },
+    /// "To the sky": one tower at the stack location, as high as the arm can place, of any
+    /// colours; its layers' colours are bound to the loose blocks in view as the tower grows
+    /// ([`sky_slots`]).
+    Sky,
 }
 
 impl Task {
@@ -38,6 +42,7 @@ impl Task {
             Self::Line => TaskKind::Line,
             Self::PickStack(_) => TaskKind::PickStack,
             Self::Place { .. } => TaskKind::Place,
+            Self::Sky => TaskKind::Sky,
         }
     }
 
@@ -46,7 +51,7 @@ impl Task {
         !matches!(self, Self::Line | Self::Place { .. })
     }
 
-    /// The slots to fill, in order.
+    /// The slots to fill, in order (none yet for the sky: bound to what the camera sees).
     pub fn slots(&self, cfg: &PlannerConfig) -> Vec<Slot> {
         let stack = |colors: &[BlockColor]| -> Vec<Slot> {
             colors
@@ -62,6 +67,7 @@ impl Task {
                 .collect()
         };
         match self {
+            Self::Sky => Vec::new(),
             Self::Stack => stack(&cfg.colors),
             Self::PickStack(colors) => stack(colors),
             Self::Place { color, xy_mm } => vec![Slot {

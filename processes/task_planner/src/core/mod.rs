@@ -17,10 +17,12 @@ use crate::events::LogEvent;
 use crate::motion::{MotionPlanner, Planned};
 use crate::scene::{Scene, Seen};
 mod hidden;
+mod sky;
 mod summary;
 mod transfers;
 mod verify;
 
+pub use sky::{SkyLimit, reachable_layers, sky_slots};
 pub use summary::TaskSummary;
 
 use crate::task::{Decision, Move, Purpose, Slot, Task, assess, placement_offset};
@@ -155,6 +157,12 @@ pub struct Planner {
     last_reported: Option<(u8, u8, u8, u8, String)>,
     /// The blocks moved and the joints that moved them (for an arm calibration).
     transfers: transfers::TransferLog,
+    /// The sky: the highest layer the arm can place at the site (found at the first decision) ...
+    sky_max_layers: Option<u32>,
+    /// ... and why the bound layers end where they do.
+    sky_limit: Option<sky::SkyLimit>,
+    /// Blocks the sky gave up grasping (where they were seen), left out of its layers.
+    sky_skip: Vec<[f64; 2]>,
 }
 
 impl Planner {
@@ -194,6 +202,9 @@ impl Planner {
             status_seq: 0,
             last_reported: None,
             transfers: transfers::TransferLog::default(),
+            sky_max_layers: None,
+            sky_limit: None,
+            sky_skip: Vec::new(),
         }
     }
 
@@ -529,6 +540,9 @@ impl Planner {
         let mut unplannable = None;
         let mut first = true;
         loop {
+            if self.task == Task::Sky {
+                self.bind_sky(scene, &skip);
+            }
             let a = assess(
                 &self.slots,
                 self.task.stacked(),
@@ -568,6 +582,15 @@ impl Planner {
                     self.target = None;
                     let elapsed_s = self.elapsed_ns(now_ns) as f64 / 1e9;
                     self.message = format!("done in {elapsed_s:.1} s");
+                    if let Some((max, limit)) = self.sky() {
+                        self.message = format!(
+                            "{}: {} layers, stopped by {} (the arm places up to layer {max} \
+                             here)",
+                            self.message,
+                            self.slots.len(),
+                            limit.name()
+                        );
+                    }
                     events.push(LogEvent::Done {
                         elapsed_s,
                         moves: self.moves,

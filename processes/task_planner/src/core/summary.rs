@@ -9,7 +9,7 @@ use super::Planner;
 /// What the planner knows about the task when it ends.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct TaskSummary {
-    /// `stack`, `line` or `pick-stack`.
+    /// `stack`, `line`, `pick-stack`, `place` or `sky`.
     pub task: String,
     /// Whether the task ended done.
     pub success: bool,
@@ -30,6 +30,13 @@ pub struct TaskSummary {
     pub rebuilds: u32,
     /// Why it failed (empty when done).
     pub message: String,
+    /// The sky: the highest layer the arm places at the site ...
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub reachable_layers: Option<u32>,
+    /// ... and why the tower stopped where it did (`reach`: at that layer; `blocks`: none
+    /// left in view).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub sky_limit: Option<&'static str>,
 }
 
 impl TaskSummary {
@@ -75,6 +82,8 @@ impl Planner {
             } else {
                 self.message.clone()
             },
+            reachable_layers: self.sky().map(|(layers, _)| layers),
+            sky_limit: self.sky().map(|(_, limit)| limit.name()),
         }
     }
 }

@@ -5,7 +5,7 @@ use super::{MotionKind, PlanOut, Planner};
 use crate::events::LogEvent;
 use crate::motion::MotionPlanner;
 use crate::scene::Scene;
-use crate::task::{Move, Purpose, placement_offset, still_there};
+use crate::task::{Move, Purpose, Task, placement_offset, still_there};
 use shared_types::TaskStep;
 
 impl Planner {
@@ -24,7 +24,21 @@ impl Planner {
                 color: m.block.color,
                 attempt: self.attempts,
             });
-            if self.attempts >= t.max_attempts {
+            if self.attempts >= t.max_attempts && self.task == Task::Sky {
+                // The sky needs no particular block: leave this one, take another.
+                let [x, y, _] = m.block.top_mm;
+                events.push(LogEvent::Unplannable {
+                    color: m.block.color,
+                    reason: format!(
+                        "not grasped at ({x:.0}, {y:.0}) mm in {} attempts; the sky takes \
+                         another block",
+                        self.attempts
+                    ),
+                });
+                self.sky_skip.push(m.block.xy());
+                self.attempts = 0;
+                self.attempt_key = None;
+            } else if self.attempts >= t.max_attempts {
                 let [x, y, _] = m.block.top_mm;
                 self.fail(
                     format!(

@@ -38,6 +38,16 @@ fn hold_q(cfg: &PlannerConfig) -> Joints {
 /// `pre_stacked`) in stacks of up to three, 100 ..= 210 mm from the base, clear of the stack
 /// location and the buffer area.
 fn random_scene(seed: u64, pre_stacked: bool, cfg: &PlannerConfig) -> Vec<FakeBlock> {
+    random_scene_with(seed, pre_stacked, 0, cfg)
+}
+
+/// [`random_scene`] with `extra` more single blocks of colours drawn from the set (repeats).
+fn random_scene_with(
+    seed: u64,
+    pre_stacked: bool,
+    extra: usize,
+    cfg: &PlannerConfig,
+) -> Vec<FakeBlock> {
     let s = cfg.block_size_mm;
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let mut colors = cfg.colors.clone();
@@ -56,6 +66,9 @@ fn random_scene(seed: u64, pre_stacked: bool, cfg: &PlannerConfig) -> Vec<FakeBl
         let (site, more) = rest.split_at(h);
         sites.push(site.to_vec());
         rest = more;
+    }
+    for _ in 0..extra {
+        sites.push(vec![cfg.colors[rng.gen_range(0..cfg.colors.len())]]);
     }
     let b = &cfg.buffer;
     let mut blocks: Vec<FakeBlock> = Vec::new();

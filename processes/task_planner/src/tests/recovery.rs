@@ -310,3 +310,32 @@ fn a_planner_restarted_with_a_block_in_the_cup_over_the_stack_sets_it_down_and_f
         );
     }
 }
+
+#[test]
+fn the_sky_leaves_a_block_it_cannot_grasp_and_takes_another() {
+    let cfg = cfg();
+    let mut armed = false;
+    let (run, cell) = run_task(
+        Task::Sky,
+        crate::tests::random_scene_with(53, false, 4, &cfg),
+        53,
+        400.0,
+        |_, cell, _| {
+            // The first block's three grasps all fail.
+            if !armed {
+                armed = true;
+                cell.fail_grasps = 3;
+            }
+            false
+        },
+    );
+    assert_eq!(run.step, TaskStep::Done, "{:?}", run.failed_reason());
+    assert_eq!(run.count(|e| matches!(e, LogEvent::GraspFailed { .. })), 3);
+    assert_eq!(
+        run.count(|e| matches!(e, LogEvent::Unplannable { reason, .. }
+            if reason.contains("the sky takes another block"))),
+        1
+    );
+    let (col, _) = column_at(&cell, cfg.stack_xy_mm, cfg.block_size_mm);
+    assert_eq!(col.len(), 8, "{col:?}");
+}

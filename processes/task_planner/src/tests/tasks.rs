@@ -296,3 +296,51 @@ fn the_lower_bound_is_below_every_planned_run() {
         assert!(bound.total_s < run.elapsed_s, "seed {seed}: {bound:?}");
     }
 }
+
+#[test]
+fn the_sky_stacks_twelve_blocks_as_high_as_the_arm_reaches() {
+    let cfg = cfg();
+    let max = crate::reachable_layers(&cfg);
+    // The seed's arm at the cell's stack location: eight layers, the last from the side.
+    assert_eq!(max, 8);
+    for seed in 0..3 {
+        let (run, cell) = run_task(
+            Task::Sky,
+            random_scene_with(seed, false, 4, &cfg),
+            seed,
+            400.0,
+            |_, _, _| false,
+        );
+        assert_eq!(
+            run.step,
+            TaskStep::Done,
+            "seed {seed}: {:?}",
+            run.failed_reason()
+        );
+        let (col, worst) = column_at(&cell, cfg.stack_xy_mm, cfg.block_size_mm);
+        assert_eq!(col.len(), max as usize, "seed {seed}: {col:?}");
+        assert!(worst <= 0.45 * cfg.block_size_mm, "offset {worst:.1} mm");
+        assert!(
+            run.message.contains("8 layers, stopped by reach"),
+            "{}",
+            run.message
+        );
+        assert_eq!(cell.knocks, 0, "{:?}", cell.first_knock);
+    }
+}
+
+#[test]
+fn the_sky_with_few_blocks_stops_when_none_is_left() {
+    let cfg = cfg();
+    let mut blocks = random_scene(7, false, &cfg);
+    blocks.truncate(5);
+    let (run, cell) = run_task(Task::Sky, blocks, 7, 300.0, |_, _, _| false);
+    assert_eq!(run.step, TaskStep::Done, "{:?}", run.failed_reason());
+    let (col, _) = column_at(&cell, cfg.stack_xy_mm, cfg.block_size_mm);
+    assert_eq!(col.len(), 5, "{col:?}");
+    assert!(
+        run.message.contains("5 layers, stopped by blocks"),
+        "{}",
+        run.message
+    );
+}

@@ -759,3 +759,45 @@ fn a_plan_the_servo_loops_guard_would_refuse_is_not_sent() {
         trajectory::Plan::from_knots(&[knot(0.0, start)], cfg.plan_options.scaling).unwrap();
     assert!(planner.guarded(&clear).is_ok());
 }
+
+#[test]
+fn sky_slots_bind_the_nearest_loose_blocks_above_the_standing_layers() {
+    let cfg = cfg();
+    let [sx, sy] = cfg.stack_xy_mm;
+    let s = cfg.block_size_mm;
+    let sc = scene(vec![
+        // The tower's top (layer 1), then loose blocks at 60, 120, 90 and 150 mm from it.
+        seen(BlockColor::Red, sx, sy, s),
+        seen(BlockColor::Blue, sx + 60.0, sy, s),
+        seen(BlockColor::Blue, sx + 120.0, sy, s),
+        seen(BlockColor::Pink, sx, sy + 90.0, s),
+        seen(BlockColor::Green, sx, sy - 150.0, s),
+    ]);
+    let standing = crate::sky_slots(&[], &sc, &cfg, 8, &[]);
+    let colors: Vec<BlockColor> = standing.iter().map(|s| s.color).collect();
+    // The block at the site is not loose; the rest nearest first, repeats kept.
+    assert_eq!(
+        colors,
+        [
+            BlockColor::Blue,
+            BlockColor::Pink,
+            BlockColor::Blue,
+            BlockColor::Green
+        ]
+    );
+    assert!(
+        standing
+            .iter()
+            .enumerate()
+            .all(|(k, s)| s.layer == k as u32 + 1)
+    );
+    // Standing layers are kept; the reach caps the count; a skipped block is left out.
+    let kept = [standing[0]];
+    let more = crate::sky_slots(&kept, &sc, &cfg, 3, &[[sx, sy + 90.0]]);
+    let colors: Vec<BlockColor> = more.iter().map(|s| s.color).collect();
+    assert_eq!(
+        colors,
+        [BlockColor::Blue, BlockColor::Blue, BlockColor::Blue]
+    );
+    assert_eq!(more.len(), 3);
+}

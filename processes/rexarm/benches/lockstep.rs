@@ -55,6 +55,7 @@ fn lockstep(c: &mut Criterion) {
         index: 0,
         seed: 1000,
         pre_stacked: false,
+        extra_blocks: 0,
     };
     let start = Instant::now();
     let outcome = run_scene(&ctx, &spec).unwrap();

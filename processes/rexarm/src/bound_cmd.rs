@@ -80,6 +80,7 @@ fn bound_stack(config: &Path, a: &BoundStackArgs) -> Result<String, CliError> {
         index: 0,
         seed: a.scene_seed,
         pre_stacked: a.pre_stacked,
+        extra_blocks: options.extra_blocks,
     };
     let scene = world_scene(&cell, &spec).map_err(|e| input(anyhow::Error::new(e)))?;
     let b = scene_bound(&cfg, task, &scene)

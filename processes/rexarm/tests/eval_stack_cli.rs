@@ -208,9 +208,45 @@ fn bad_options_exit_1_naming_the_option() {
 }
 
 #[test]
+fn the_sky_reports_its_towers_height_and_limit() {
+    // One scene of twelve blocks on the exact arm (no calibration routine: quick).
+    let o = rexarm(&[
+        "eval",
+        "stack",
+        "--task",
+        "sky",
+        "--scenes",
+        "1",
+        "--seed",
+        "21",
+        "--exact-arm",
+        "--json",
+    ]);
+    let (out, err) = text(&o);
+    assert!(o.status.success(), "{out}\n{err}");
+    let v: Value = serde_json::from_str(&out).expect("JSON");
+    assert_eq!(v["extra_blocks"], 4, "{v}");
+    let scene = &v["per_scene"][0];
+    let height = scene["tower_height"].as_u64().expect("a height");
+    // The arm places no higher than layer 8 at the stack location.
+    assert!((1..=8).contains(&height), "{scene}");
+    let limit = scene["sky_limit"].as_str().expect("a limit");
+    assert!(
+        ["reach", "blocks", "stability", "time", "failed"].contains(&limit),
+        "{scene}"
+    );
+    assert_eq!(
+        scene["stack"].as_array().map(Vec::len),
+        Some(height as usize)
+    );
+    let totals = &v["tower_height"];
+    assert_eq!(totals["max"].as_u64(), Some(height), "{totals}");
+}
+
+#[test]
 #[ignore = "the evaluation: 10 scenes of each task in lockstep; prints the figures"]
 fn evaluation_of_every_task() {
-    for task in ["stack", "line", "pick-stack"] {
+    for task in ["stack", "line", "pick-stack", "sky"] {
         let o = rexarm(&[
             "eval",
             "stack",

@@ -31,6 +31,9 @@ pub const ALL: [&str; 6] = [
     TASK_PLANNER,
 ];
 
+/// The sky's blocks beside the eight colours on the virtual cell.
+pub const SKY_EXTRA_BLOCKS: usize = 4;
+
 /// The task for the planner.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum TaskArg {
@@ -40,6 +43,9 @@ pub enum TaskArg {
     Line,
     /// Three colours (`--colors`) stacked.
     PickStack,
+    /// "To the sky": one tower as high as the arm reaches, any colours; on the virtual cell a
+    /// random scene of twelve blocks (the eight and four repeats; `--scene-seed`, default 1).
+    Sky,
 }
 
 impl TaskArg {
@@ -49,6 +55,7 @@ impl TaskArg {
             TaskArg::Stack => "stack",
             TaskArg::Line => "line",
             TaskArg::PickStack => "pick-stack",
+            TaskArg::Sky => "sky",
         }
     }
 }
@@ -256,8 +263,16 @@ impl Args {
         if !self.real {
             let seed = self.cell_seed.to_string();
             let mut a = base(&["--run-dir", &path_arg(&sim), "--seed", &seed]);
-            if let Some(seed) = self.scene_seed {
+            let scene_seed = match (self.scene_seed, self.task) {
+                (None, TaskArg::Sky) => Some(1),
+                (seed, _) => seed,
+            };
+            if let Some(seed) = scene_seed {
                 a.extend(["--scene-seed".to_owned(), seed.to_string()]);
+            }
+            if self.task == TaskArg::Sky {
+                // Twelve blocks: "given 12 or more".
+                a.extend(["--distractors".to_owned(), SKY_EXTRA_BLOCKS.to_string()]);
             }
             if self.hidden_arm {
                 a.push("--hidden-arm".to_owned());

@@ -63,7 +63,7 @@ impl TaskStartRequest {
                 bad(
                     "task_start.task",
                     format!("{:?}", self.task),
-                    "not a task (stack, line, pick-stack, place)",
+                    "not a task (stack, line, pick-stack, place, sky)",
                 )
             })?;
         let mut colors = Vec::new();
@@ -346,6 +346,14 @@ mod tests {
         );
         let stack = req("stack", &[]).check().unwrap();
         assert_eq!(stack.task, TaskKind::Stack);
+        let sky = req("sky", &[]).check().unwrap();
+        let a = sky.planner_args(Path::new("c.toml"), "ns", None, Path::new("s.json"));
+        assert_eq!(
+            a.join(" "),
+            "--config c.toml --namespace ns --task sky --summary s.json"
+        );
+        let e = req("sky", &["red"]).check().unwrap_err().to_string();
+        assert!(e.contains("only pick-stack and place take colours"), "{e}");
         let e = req("dance", &[]).check().unwrap_err().to_string();
         assert!(
             e.starts_with("task_start.task = \"dance\": not a task"),

@@ -40,6 +40,10 @@ pub struct EvalStackArgs {
     /// Share of the scenes whose blocks start partly stacked (up to three high).
     #[arg(long, default_value_t = 0.3)]
     pub pre_stacked_fraction: f64,
+    /// Single blocks of repeated colours beside the eight, per scene (default: 4 for the sky,
+    /// twelve blocks in all; 0 for the others).
+    #[arg(long)]
+    pub extra_blocks: Option<usize>,
     /// Simulated seconds after which a scene fails.
     #[arg(long, default_value_t = 240.0)]
     pub timeout_s: f64,
@@ -97,6 +101,9 @@ pub fn eval_stack(config: &Path, a: &EvalStackArgs) -> Result<String, CliError> 
     let mut options = StackEvalOptions::new(a.scenes, a.seed, a.task);
     options.colors.clone_from(&a.colors);
     options.pre_stacked_fraction = a.pre_stacked_fraction;
+    if let Some(n) = a.extra_blocks {
+        options.extra_blocks = n;
+    }
     options.timeout_s = a.timeout_s;
     options.exact_arm = a.exact_arm;
     options.calibrate_arm = !a.no_arm_calibration;
@@ -254,6 +261,7 @@ pub(super) fn text_report(
             TaskChoice::Stack => "stack",
             TaskChoice::Line => "line",
             TaskChoice::PickStack => "pick-stack",
+            TaskChoice::Sky => "sky",
         },
         r.colors.join(" "),
         r.seed,
@@ -389,6 +397,17 @@ pub(super) fn text_report(
             c.realtime_factor
         ))
     );
+    if let Some(h) = &r.totals.tower_height {
+        let limits: Vec<String> = h.limits.iter().map(|(l, n)| format!("{l} {n}")).collect();
+        let _ = writeln!(
+            s,
+            "the sky: towers of {} blocks median ({} to {}); stopped by {}",
+            h.median,
+            h.min,
+            h.max,
+            limits.join(", ")
+        );
+    }
     if let Some((clock, threads)) = clock {
         let _ = write!(
             s,

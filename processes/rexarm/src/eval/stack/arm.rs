@@ -97,6 +97,7 @@ pub fn calibrate_arm(ctx: &RunContext<'_>, cell_seed: u64) -> Result<Routine, Ev
         index: 0,
         seed: cell_seed ^ CALIBRATION_SCENE_SEED,
         pre_stacked: false,
+        extra_blocks: 0,
     };
     let (outcome, job) = run_job(&ctx, &spec, Job::CalibrateArm(Box::new(routine)))?;
     let Job::CalibrateArm(routine) = job else {

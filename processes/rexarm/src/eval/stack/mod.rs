@@ -56,6 +56,9 @@ pub enum TaskChoice {
     Line,
     /// Three colours (`--colors`) stacked, bottom first.
     PickStack,
+    /// "To the sky": one tower as high as the arm reaches, any colours, from the eight
+    /// colours and `--extra-blocks` repeats (4 by default: twelve blocks).
+    Sky,
 }
 
 /// What to evaluate. In JSON (a shard's `run`) without `threads`, `lab` and `shard`, which do
@@ -73,6 +76,9 @@ pub struct StackEvalOptions {
     pub colors: Vec<String>,
     /// Share of scenes whose blocks start partly stacked (up to three high), 0..=1.
     pub pre_stacked_fraction: f64,
+    /// Single blocks of repeated colours beside the eight, per scene (the sky's default: 4).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub extra_blocks: usize,
     /// Simulated seconds after which a scene fails.
     pub timeout_s: f64,
     /// Threads to run scenes on (the result does not depend on it).
@@ -101,6 +107,13 @@ fn one_thread() -> usize {
     1
 }
 
+fn is_zero(n: &usize) -> bool {
+    *n == 0
+}
+
+/// The sky's blocks beside the eight colours: twelve in all, "given 12 or more blocks".
+pub const SKY_EXTRA_BLOCKS: usize = 4;
+
 impl StackEvalOptions {
     /// The defaults for `scenes` scenes of `task` from `seed`: 30 % pre-stacked, 240 s
     /// timeout, one thread.
@@ -111,6 +124,11 @@ impl StackEvalOptions {
             task,
             colors: Vec::new(),
             pre_stacked_fraction: 0.3,
+            extra_blocks: if task == TaskChoice::Sky {
+                SKY_EXTRA_BLOCKS
+            } else {
+                0
+            },
             timeout_s: 240.0,
             threads: 1,
             lab: LabPlan::default(),
@@ -160,6 +178,13 @@ impl StackEvalOptions {
                 "must be 0 ..= 60000 ms",
             );
         }
+        if self.extra_blocks > 24 {
+            return bad(
+                "--extra-blocks",
+                self.extra_blocks.to_string(),
+                "must be 0 ..= 24",
+            );
+        }
         if self.threads == 0 || self.threads > 256 {
             return bad("--threads", self.threads.to_string(), "must be 1 ..= 256");
         }
@@ -181,6 +206,7 @@ impl StackEvalOptions {
         match self.task {
             TaskChoice::Stack => Ok(Task::Stack),
             TaskChoice::Line => Ok(Task::Line),
+            TaskChoice::Sky => Ok(Task::Sky),
             TaskChoice::PickStack => {
                 let colors: Vec<BlockColor> = if self.colors.is_empty() {
                     cfg.colors.iter().copied().take(3).collect()
@@ -234,6 +260,7 @@ impl StackEvalOptions {
                     index: i,
                     seed: self.seed.wrapping_mul(1000).wrapping_add(i as u64),
                     pre_stacked: rng.r#gen::<f64>() < self.pre_stacked_fraction,
+                    extra_blocks: self.extra_blocks,
                 }
             })
             .collect()
@@ -289,6 +316,9 @@ pub struct StackEvalReport {
     pub colors: Vec<String>,
     /// The run's seed.
     pub seed: u64,
+    /// Single blocks of repeated colours beside the eight in every scene.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub extra_blocks: usize,
     /// The figures over the scenes, computed from `per_scene` ([`SceneTotals::of`]); in the
     /// JSON between `seed` and `timeout_s`.
     #[serde(flatten)]
@@ -419,6 +449,7 @@ pub fn evaluate_stack(
             .map(|c| c.name().to_owned())
             .collect(),
         seed: options.seed,
+        extra_blocks: options.extra_blocks,
         totals: SceneTotals::default(),
         timeout_s: options.timeout_s,
         planner_start_ms: options.planner_start_ms,

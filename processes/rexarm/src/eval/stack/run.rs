@@ -71,6 +71,8 @@ pub struct SceneSpec {
     pub seed: u64,
     /// Whether some of its blocks start stacked.
     pub pre_stacked: bool,
+    /// Single blocks of repeated colours beside the eight (the sky's twelve).
+    pub extra_blocks: usize,
 }
 
 /// What happened in one scene.
@@ -97,6 +99,13 @@ pub struct SceneOutcome {
     pub world_agrees: bool,
     /// Colours of the stack at the stack location, bottom first (stack tasks).
     pub stack: Vec<String>,
+    /// The sky: the tower's height at the end, blocks (the world's truth).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tower_height: Option<usize>,
+    /// The sky: why the tower stopped there: `reach` (the arm places no higher), `blocks` (no
+    /// loose block left), `stability` (it fell), `time` (the timeout) or `failed`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sky_limit: Option<String>,
     /// Blocks lost from the cup with the vacuum on.
     pub dropped: u32,
     /// Blocks at rest knocked.
@@ -154,6 +163,7 @@ pub fn world_scene(cell: &CellConfig, spec: &SceneSpec) -> Result<Scene, EvalErr
     let wcfg = WorldConfig::from_cell(cell)?;
     let options = SceneOptions {
         pre_stacked: spec.pre_stacked,
+        distractors: spec.extra_blocks,
         ..SceneOptions::default()
     };
     Ok(Scene::random(spec.seed, &options, &wcfg)?)
@@ -339,9 +349,25 @@ pub fn run_job(
     }
     let world = cell.world().world();
     let counts = world.counts();
-    let colors = target_colors(ctx);
+    let colors = match &planner {
+        // The sky's colours are the ones the planner bound its layers to.
+        Job::Task(p) if ctx.task == Task::Sky => p.slots().iter().map(|s| s.color).collect(),
+        _ => target_colors(ctx),
+    };
     let check = score::check_world(ctx.task, ctx.planner, &colors, world);
     let step = planner.task_step();
+    let sky = (ctx.task == Task::Sky).then(|| {
+        let limit = match &planner {
+            _ if timed_out => "time",
+            _ if message.contains("fell") => "stability",
+            _ if step != TaskStep::Done => "failed",
+            // Done, but less stands than the planner built: it fell after its last look.
+            _ if check.stack.len() < colors.len() => "stability",
+            Job::Task(p) => p.sky().map_or("failed", |(_, l)| l.name()),
+            Job::CalibrateArm(_) => "failed",
+        };
+        (check.stack.len(), limit.to_owned())
+    });
     let (success, reason) = judge(&Ending {
         timed_out,
         timeout_s: ctx.timeout_ns as f64 / 1e9,
@@ -376,6 +402,8 @@ pub fn run_job(
         planner_message: message,
         world_agrees: check.agrees,
         stack: check.stack.iter().map(|c| c.name().to_owned()).collect(),
+        tower_height: sky.as_ref().map(|s| s.0),
+        sky_limit: sky.map(|s| s.1),
         dropped: counts.dropped,
         knocked: counts.knocked,
         nudged: counts.nudged,
@@ -459,6 +487,8 @@ pub fn target_colors(ctx: &RunContext<'_>) -> Vec<BlockColor> {
         Task::PickStack(c) => c.to_vec(),
         Task::Place { color, .. } => vec![color],
         Task::Stack | Task::Line => ctx.planner.colors.clone(),
+        // Bound by the planner as it goes (see `run_job`).
+        Task::Sky => Vec::new(),
     }
 }
 

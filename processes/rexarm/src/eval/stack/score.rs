@@ -70,6 +70,8 @@ fn names(colors: &[BlockColor]) -> String {
 /// - stack, pick-stack: the stack at `[task] stack_x_mm, stack_y_mm` is exactly those colours,
 ///   no block more than [`MAX_MISALIGNMENT_MM`] off the one below, none tilted more than
 ///   [`MAX_TILT_DEG`] ([`tower_fault`]);
+/// - sky: the same, but only as many blocks as `colors` (the layers the planner built; which
+///   colours does not matter);
 /// - line: for every colour a free block of it within [`LINE_TOLERANCE_MM`] of the line, and
 ///   those blocks in the colours' order along it, none tilted more than [`MAX_TILT_DEG`].
 pub fn check_world(
@@ -79,11 +81,17 @@ pub fn check_world(
     world: &World,
 ) -> WorldCheck {
     match task {
-        Task::Stack | Task::PickStack(_) => {
+        Task::Stack | Task::PickStack(_) | Task::Sky => {
             let tower = world.stack_at(cfg.stack_xy_mm[0], cfg.stack_xy_mm[1]);
             let stack = tower.colors();
             let fault = tower_fault(&tower);
-            let agrees = stack == colors && fault.is_none();
+            // The sky's colours are any: its tower must be as high as the planner built it.
+            let built = if task == Task::Sky {
+                stack.len() == colors.len()
+            } else {
+                stack == colors
+            };
+            let agrees = built && fault.is_none();
             let mut detail = format!("the stack is {}, wanted {}", names(&stack), names(colors));
             if let Some(fault) = fault {
                 detail = format!("{detail}; {fault}");
@@ -248,6 +256,11 @@ mod tests {
         assert!(c.detail.contains("[red, blue]"), "{}", c.detail);
         let c = check_world(Task::PickStack(colors), &cfg, &colors[..2], &world);
         assert!(c.agrees, "{}", c.detail);
+        // The sky: any colours, as high as the planner built (two), not three, not one.
+        let misread = [BlockColor::Violet, BlockColor::Blue, BlockColor::Pink];
+        assert!(check_world(Task::Sky, &cfg, &misread[..2], &world).agrees);
+        assert!(!check_world(Task::Sky, &cfg, &misread, &world).agrees);
+        assert!(!check_world(Task::Sky, &cfg, &misread[..1], &world).agrees);
         // A line along +y through the line's centre: red then blue along it, green far away
         // (on the other side of the base).
         let line = cfg.tuning.line;

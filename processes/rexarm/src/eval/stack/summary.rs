@@ -49,6 +49,55 @@ pub struct SceneTotals {
     pub simulated_s: f64,
     /// Frames rendered, over all scenes.
     pub frames_rendered: u64,
+    /// The sky: the towers' heights, blocks, over every scene (failed ones too).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tower_height: Option<TowerHeights>,
+}
+
+/// The sky's towers over a run.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct TowerHeights {
+    /// Median height, blocks.
+    pub median: f64,
+    /// Lowest height, blocks.
+    pub min: usize,
+    /// Highest height, blocks.
+    pub max: usize,
+    /// Scenes per limit that stopped the tower (`reach`, `blocks`, `stability`, `time`,
+    /// `failed`), in that order, the ones that occurred.
+    pub limits: Vec<(String, usize)>,
+}
+
+impl TowerHeights {
+    fn of(outcomes: &[SceneOutcome]) -> Option<Self> {
+        let mut heights: Vec<usize> = outcomes.iter().filter_map(|o| o.tower_height).collect();
+        if heights.is_empty() {
+            return None;
+        }
+        heights.sort_unstable();
+        let n = heights.len();
+        let median = if n % 2 == 1 {
+            heights[n / 2] as f64
+        } else {
+            0.5 * (heights[n / 2 - 1] + heights[n / 2]) as f64
+        };
+        let limits = ["reach", "blocks", "stability", "time", "failed"]
+            .into_iter()
+            .filter_map(|name| {
+                let count = outcomes
+                    .iter()
+                    .filter(|o| o.sky_limit.as_deref() == Some(name))
+                    .count();
+                (count > 0).then(|| (name.to_owned(), count))
+            })
+            .collect();
+        Some(Self {
+            median,
+            min: heights[0],
+            max: heights[n - 1],
+            limits,
+        })
+    }
 }
 
 impl SceneTotals {
@@ -89,6 +138,7 @@ impl SceneTotals {
             pre_stacked_scenes: outcomes.iter().filter(|o| o.pre_stacked).count(),
             simulated_s: outcomes.iter().map(|o| o.simulated_s).sum(),
             frames_rendered: outcomes.iter().map(|o| o.frames).sum(),
+            tower_height: TowerHeights::of(outcomes),
         }
     }
 }

@@ -21,6 +21,7 @@ fn report(outcomes: Vec<SceneOutcome>) -> StackEvalReport {
         task: TaskChoice::Stack,
         colors: vec!["red".into(), "blue".into()],
         seed: SEED,
+        extra_blocks: 0,
         totals: SceneTotals::default(),
         timeout_s: 15.0,
         planner_start_ms: 2000,

@@ -14,7 +14,7 @@ use crate::ports::PortsFile;
 use crate::rules::{self, JointArray};
 use crate::sections::{
     BlocksConfig, BoardConfig, BusConfig, CameraConfig, GripperConfig, MotionConfig,
-    RealtimeConfig, TaskConfig,
+    RealtimeConfig, SortConfig, TaskConfig,
 };
 
 /// `config/cell.toml` as typed data, before validation. Every section but `[arm]` has defaults.
@@ -44,6 +44,9 @@ pub struct CellFile {
     /// Task locations.
     #[serde(default)]
     pub task: TaskConfig,
+    /// Pick 'n sort's colour zones.
+    #[serde(default)]
+    pub sort: SortConfig,
     /// Realtime settings of the servo loop.
     #[serde(default)]
     pub realtime: RealtimeConfig,
@@ -258,6 +261,11 @@ impl CellConfig {
     /// `[task]`.
     pub fn task(&self) -> &TaskConfig {
         &self.file.task
+    }
+
+    /// `[sort]`.
+    pub fn sort(&self) -> &SortConfig {
+        &self.file.sort
     }
 
     /// `[panel]`.

@@ -41,7 +41,7 @@ pub use ports::PortsFile;
 pub use sections::{
     BLOCK_COLORS, BlocksConfig, BoardConfig, BusConfig, CameraConfig, CameraSource,
     FRAME_HEIGHT_PX, FRAME_WIDTH_PX, GripperConfig, MotionConfig, RealtimeConfig, Scaling,
-    SchedPolicy, TaskConfig,
+    SchedPolicy, SortConfig, TaskConfig,
 };
 
 /// The shipped cell file, relative to the workspace root.

@@ -314,6 +314,68 @@ impl Default for TaskConfig {
     }
 }
 
+/// `[sort]`: pick 'n sort's two colour zones, each a grid of spots on the board (world frame,
+/// mm): `columns` along x by `rows` along y, `spacing_mm` apart, centred on the zone's centre.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SortConfig {
+    /// The warm zone's colours; every other colour of `[blocks] colors` goes to the cool zone.
+    pub warm_colors: Vec<String>,
+    /// The warm zone's centre, x, mm.
+    pub warm_x_mm: f64,
+    /// The warm zone's centre, y, mm.
+    pub warm_y_mm: f64,
+    /// The cool zone's centre, x, mm.
+    pub cool_x_mm: f64,
+    /// The cool zone's centre, y, mm.
+    pub cool_y_mm: f64,
+    /// Spots per zone along x.
+    pub columns: u32,
+    /// Spots per zone along y.
+    pub rows: u32,
+    /// Between neighbouring spots' centres, mm.
+    pub spacing_mm: f64,
+}
+
+impl Default for SortConfig {
+    fn default() -> Self {
+        Self {
+            warm_colors: ["red", "orange", "yellow", "pink"]
+                .map(str::to_owned)
+                .to_vec(),
+            warm_x_mm: 0.0,
+            warm_y_mm: 175.0,
+            cool_x_mm: 0.0,
+            cool_y_mm: -175.0,
+            columns: 4,
+            rows: 2,
+            spacing_mm: 50.0,
+        }
+    }
+}
+
+impl SortConfig {
+    /// The spots of the warm (`warm`) or the cool zone, world x, y, mm, row by row.
+    pub fn spots_mm(&self, warm: bool) -> Vec<[f64; 2]> {
+        let (cx, cy) = if warm {
+            (self.warm_x_mm, self.warm_y_mm)
+        } else {
+            (self.cool_x_mm, self.cool_y_mm)
+        };
+        let offset = |k: u32, n: u32| f64::from(k) - f64::from(n.saturating_sub(1)) / 2.0;
+        (0..self.rows)
+            .flat_map(|r| {
+                (0..self.columns).map(move |c| {
+                    [
+                        cx + offset(c, self.columns) * self.spacing_mm,
+                        cy + offset(r, self.rows) * self.spacing_mm,
+                    ]
+                })
+            })
+            .collect()
+    }
+}
+
 /// A Linux scheduling policy.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]

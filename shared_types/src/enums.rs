@@ -203,6 +203,8 @@ wire_enum! {
         Place = 5, "place";
         /// "To the sky": as many blocks as the arm can stack in one tower, any colours.
         Sky = 6, "sky";
+        /// "Pick 'n sort": every block to its colour's zone, flat and square.
+        Sort = 7, "sort";
     }
 }
 

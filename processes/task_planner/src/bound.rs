@@ -81,6 +81,12 @@ pub fn task_bound(
             blocks: blocks.to_vec(),
         };
         crate::core::sky_slots(&[], &seen, cfg, crate::core::reachable_layers(cfg), &[])
+    } else if task == Task::Sort {
+        let seen = Scene {
+            frame_stamp_ns: 0,
+            blocks: blocks.to_vec(),
+        };
+        crate::core::sort_slots(&seen, cfg, &[]).0
     } else {
         task.slots(cfg)
     };

@@ -25,6 +25,8 @@ pub enum TaskArg {
     Place,
     /// "To the sky": as many blocks as the arm can place in one tower, any colours.
     Sky,
+    /// "Pick 'n sort": every block to its colour's zone of `[sort]`.
+    Sort,
 }
 
 /// The rexarm task planner: reads vision/blocks, arm/state and arm/status, sends plans on
@@ -110,6 +112,7 @@ impl Args {
             TaskArg::Stack | TaskArg::CalibrateArm => Ok(Task::Stack),
             TaskArg::Line => Ok(Task::Line),
             TaskArg::Sky => Ok(Task::Sky),
+            TaskArg::Sort => Ok(Task::Sort),
             TaskArg::Place => {
                 let color = match self.colors.as_slice() {
                     [c] => c

@@ -141,6 +141,8 @@ pub struct PlannerConfig {
     pub top_place_layers: u32,
     /// Where unstacked and cleared blocks go first.
     pub buffer: Rect,
+    /// Pick 'n sort's zones (`[sort]`).
+    pub sort: SortZones,
     /// Tolerances, timing and budgets.
     pub tuning: Tuning,
     /// The arm's dynamics and motors: every plan is slowed where the servos could not follow it.
@@ -149,6 +151,28 @@ pub struct PlannerConfig {
     /// the gripper driver asks the board until it answers or says READY, for at most
     /// `[gripper] ready_timeout_ms`; one second more for the answer to reach the plan.
     pub pump_wait_ns: u64,
+}
+
+/// Pick 'n sort's two colour zones: which colours are warm, and each zone's spots.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SortZones {
+    /// The warm zone's colours (every other colour is cool).
+    pub warm: Vec<BlockColor>,
+    /// The warm zone's spots, world x, y, mm.
+    pub warm_spots_mm: Vec<[f64; 2]>,
+    /// The cool zone's spots.
+    pub cool_spots_mm: Vec<[f64; 2]>,
+}
+
+impl SortZones {
+    /// The spots of `color`'s zone.
+    pub fn spots_of(&self, color: BlockColor) -> &[[f64; 2]] {
+        if self.warm.contains(&color) {
+            &self.warm_spots_mm
+        } else {
+            &self.cool_spots_mm
+        }
+    }
 }
 
 impl PlannerConfig {
@@ -186,6 +210,19 @@ impl PlannerConfig {
                 max_x_mm: task.buffer_max_x_mm,
                 min_y_mm: task.buffer_min_y_mm,
                 max_y_mm: task.buffer_max_y_mm,
+            },
+            sort: SortZones {
+                warm: cell
+                    .sort()
+                    .warm_colors
+                    .iter()
+                    .map(|name| {
+                        name.parse::<BlockColor>()
+                            .map_err(|e| SetupError::Colors(e.to_string()))
+                    })
+                    .collect::<Result<Vec<_>, _>>()?,
+                warm_spots_mm: cell.sort().spots_mm(true),
+                cool_spots_mm: cell.sort().spots_mm(false),
             },
             tuning,
             torque: TorqueModel::new(

@@ -31,9 +31,10 @@ mod shell;
 pub use crate::calibrate::{ArmCalibrationFile, ArmCalibrator};
 pub use crate::core::{
     Inputs, Outputs, PlanOut, Planner, SkyLimit, TaskSummary, reachable_layers, sky_slots,
+    sort_slots,
 };
 pub use cli::{Args, TaskArg};
-pub use config::{LineSpec, PlannerConfig, Rect, Tuning};
+pub use config::{LineSpec, PlannerConfig, Rect, SortZones, Tuning};
 pub use error::{MotionError, SetupError};
 pub use events::LogEvent;
 pub use job::Job;

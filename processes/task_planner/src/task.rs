@@ -30,8 +30,11 @@ pub enum Task {
     },
     /// "To the sky": one tower at the stack location, as high as the arm can place, of any
     /// colours; its layers' colours are bound to the loose blocks in view as the tower grows
-    /// ([`sky_slots`]).
+    /// ([`sky_slots`](crate::sky_slots)).
     Sky,
+    /// "Pick 'n sort": every block in view to a spot of its colour's zone (`[sort]`), flat and
+    /// square; the slots are bound to the blocks seen ([`sort_slots`](crate::sort_slots)).
+    Sort,
 }
 
 impl Task {
@@ -43,12 +46,13 @@ impl Task {
             Self::PickStack(_) => TaskKind::PickStack,
             Self::Place { .. } => TaskKind::Place,
             Self::Sky => TaskKind::Sky,
+            Self::Sort => TaskKind::Sort,
         }
     }
 
     /// Whether the slots form one stack (each on the one before) rather than a row on the board.
     pub const fn stacked(&self) -> bool {
-        !matches!(self, Self::Line | Self::Place { .. })
+        !matches!(self, Self::Line | Self::Place { .. } | Self::Sort)
     }
 
     /// The slots to fill, in order (none yet for the sky: bound to what the camera sees).
@@ -67,7 +71,7 @@ impl Task {
                 .collect()
         };
         match self {
-            Self::Sky => Vec::new(),
+            Self::Sky | Self::Sort => Vec::new(),
             Self::Stack => stack(&cfg.colors),
             Self::PickStack(colors) => stack(colors),
             Self::Place { color, xy_mm } => vec![Slot {

@@ -39,6 +39,7 @@ pub(crate) fn check(file: &CellFile, path: &Path) -> Result<Validated, ConfigErr
     task::motion(&c, &file.motion, &joints, &file.gripper, &file.realtime)?;
     task::board_and_blocks(&c, &file.board, &file.blocks)?;
     task::task(&c, file, &arm)?;
+    task::sort(&c, file)?;
     crate::panel::check(&c, &file.panel)?;
     Ok(Validated {
         arm,

@@ -155,6 +155,51 @@ pub(super) fn board_and_blocks(
     Ok(())
 }
 
+/// `[sort]`: known colours of the cell, each once; the grids' sizes and spacing; every spot on
+/// the board and in the reach; the two zones apart.
+pub(super) fn sort(c: &Check<'_>, file: &CellFile) -> Result<(), ConfigError> {
+    let s = &file.sort;
+    for (i, color) in s.warm_colors.iter().enumerate() {
+        let key = format!("sort.warm_colors[{i}]");
+        c.require(
+            file.blocks.colors.contains(color),
+            &key,
+            quoted(color),
+            || "not one of blocks.colors",
+        )?;
+        c.require(
+            !s.warm_colors[..i].contains(color),
+            &key,
+            quoted(color),
+            || "given twice",
+        )?;
+    }
+    c.int_within("sort.columns", s.columns, 1, 6, "")?;
+    c.int_within("sort.rows", s.rows, 1, 6, "")?;
+    let block = file.blocks.size_mm;
+    c.within("sort.spacing_mm", s.spacing_mm, block + 5.0, 150.0, "mm")?;
+    let place = Place { c, file };
+    for (warm, name) in [(true, "warm"), (false, "cool")] {
+        let (kx, ky) = (format!("sort.{name}_x_mm"), format!("sort.{name}_y_mm"));
+        for [x, y] in s.spots_mm(warm) {
+            place.on_board(&kx, x)?;
+            place.on_board(&ky, y)?;
+            place.in_reach((&kx, x), (&ky, y), &format!("a spot of the {name} zone"))?;
+        }
+    }
+    let apart = s.spots_mm(true).iter().all(|a| {
+        s.spots_mm(false)
+            .iter()
+            .all(|b| (a[0] - b[0]).hypot(a[1] - b[1]) >= s.spacing_mm)
+    });
+    c.require(
+        apart,
+        "sort.cool_y_mm",
+        s.cool_y_mm,
+        || "the cool zone overlaps the warm one",
+    )
+}
+
 /// `[task]`: places on the board and inside the reach asked of the arm.
 pub(super) fn task(c: &Check<'_>, file: &CellFile, arm: &Arm) -> Result<(), ConfigError> {
     let t = &file.task;

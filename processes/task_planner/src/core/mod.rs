@@ -18,11 +18,13 @@ use crate::motion::{MotionPlanner, Planned};
 use crate::scene::{Scene, Seen};
 mod hidden;
 mod sky;
+mod sort;
 mod summary;
 mod transfers;
 mod verify;
 
 pub use sky::{SkyLimit, reachable_layers, sky_slots};
+pub use sort::sort_slots;
 pub use summary::TaskSummary;
 
 use crate::task::{Decision, Move, Purpose, Slot, Task, assess, placement_offset};
@@ -163,6 +165,8 @@ pub struct Planner {
     sky_limit: Option<sky::SkyLimit>,
     /// Blocks the sky gave up grasping (where they were seen), left out of its layers.
     sky_skip: Vec<[f64; 2]>,
+    /// The sort: blocks in view that found no free spot in their zone at the last binding.
+    sort_unplaced: usize,
 }
 
 impl Planner {
@@ -205,6 +209,7 @@ impl Planner {
             sky_max_layers: None,
             sky_limit: None,
             sky_skip: Vec::new(),
+            sort_unplaced: 0,
         }
     }
 
@@ -540,8 +545,10 @@ impl Planner {
         let mut unplannable = None;
         let mut first = true;
         loop {
-            if self.task == Task::Sky {
-                self.bind_sky(scene, &skip);
+            match self.task {
+                Task::Sky => self.bind_sky(scene, &skip),
+                Task::Sort => self.bind_sort(scene, &skip),
+                _ => {}
             }
             let a = assess(
                 &self.slots,
@@ -576,6 +583,16 @@ impl Planner {
                 self.satisfied = a.satisfied;
             }
             let m = match a.decision {
+                Decision::Done if self.sort_unplaced > 0 => {
+                    self.fail(
+                        format!(
+                            "{} block(s) in view found no free spot in their zone",
+                            self.sort_unplaced
+                        ),
+                        events,
+                    );
+                    return None;
+                }
                 Decision::Done => {
                     self.phase = Phase::Done;
                     self.step = TaskStep::Done;

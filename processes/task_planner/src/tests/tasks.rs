@@ -344,3 +344,67 @@ fn the_sky_with_few_blocks_stops_when_none_is_left() {
         run.message
     );
 }
+
+#[test]
+fn sort_puts_every_block_on_a_spot_of_its_zone() {
+    let cfg = cfg();
+    let s = cfg.block_size_mm;
+    for seed in 0..3 {
+        let pre_stacked = seed == 2;
+        let (run, cell) = run_task(
+            Task::Sort,
+            random_scene_with(seed, pre_stacked, 4, &cfg),
+            seed,
+            600.0,
+            |_, _, _| false,
+        );
+        assert_eq!(
+            run.step,
+            TaskStep::Done,
+            "seed {seed}: {:?}",
+            run.failed_reason()
+        );
+        assert_eq!(cell.blocks.len(), 12);
+        for b in &cell.blocks {
+            let spots = cfg.sort.spots_of(b.color);
+            let off = spots
+                .iter()
+                .map(|p| (b.centre_mm[0] - p[0]).hypot(b.centre_mm[1] - p[1]))
+                .fold(f64::INFINITY, f64::min);
+            assert!(
+                off <= cfg.tuning.place_tolerance_mm + 3.0,
+                "seed {seed}: {} {off:.1} mm from its zone's nearest spot",
+                b.color
+            );
+            assert!(
+                (b.centre_mm[2] - s / 2.0).abs() < 1.0,
+                "{} on the board",
+                b.color
+            );
+            let quarter = std::f64::consts::FRAC_PI_2;
+            let square = (b.yaw_rad / quarter - (b.yaw_rad / quarter).round()).abs() * quarter;
+            assert!(
+                square.to_degrees() <= 5.0,
+                "seed {seed}: {} at ({:.0}, {:.0}) yaw {:.1} deg; {:?}",
+                b.color,
+                b.centre_mm[0],
+                b.centre_mm[1],
+                b.yaw_rad.to_degrees(),
+                run.events
+                    .iter()
+                    .filter(|e| matches!(
+                        e,
+                        LogEvent::Placed { .. } | LogEvent::PickVerified { .. }
+                    ))
+                    .map(|e| e.to_string())
+                    .collect::<Vec<_>>()
+            );
+        }
+        assert_eq!(cell.knocks, 0, "{:?}", cell.first_knock);
+        times_note(seed, run.elapsed_s);
+    }
+}
+
+fn times_note(seed: u64, elapsed_s: f64) {
+    eprintln!("sort, fake cell, seed {seed}: {elapsed_s:.1} s");
+}

@@ -62,3 +62,57 @@ fn the_real_set_builds_the_sky_tower_from_twelve_blocks() {
         set.elapsed_s()
     );
 }
+
+/// Pick 'n sort: the same twelve blocks, every one to a spot of its colour's zone (`[sort]`),
+/// judged on the world's truth: inside the zone's grid, on the board, flat and square.
+#[test]
+fn the_real_set_sorts_twelve_blocks_into_their_zones() {
+    let names = ServiceNames::isolated("events-sort").unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let mut set = SupervisedSet::start(dir.path(), names.namespace(), &["--task", "sort"]);
+    let code = set.wait_exit(RUN_TIMEOUT);
+    assert_eq!(code, Some(0), "the run did not end with the task done");
+    let s = set.json("summary.json");
+    assert_eq!(s["task"], "sort", "{s}");
+    assert_eq!(s["success"], true, "{s}");
+    let cell = rt_config::CellConfig::load(
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../config/cell.toml"),
+    )
+    .unwrap();
+    let sort = cell.sort();
+    let w = set.json("sim/world_summary.json");
+    let blocks = w["blocks"].as_array().unwrap();
+    assert_eq!(blocks.len(), 12, "truth: {w}");
+    for b in blocks {
+        let color = b["color"].as_str().unwrap().to_owned();
+        let warm = sort.warm_colors.contains(&color);
+        let spots = sort.spots_mm(warm);
+        let c = &b["centre_mm"];
+        let (x, y) = (c[0].as_f64().unwrap(), c[1].as_f64().unwrap());
+        let off = spots
+            .iter()
+            .map(|p| (x - p[0]).hypot(y - p[1]))
+            .fold(f64::INFINITY, f64::min);
+        assert!(
+            off <= 15.0,
+            "truth: {color} at ({x:.0}, {y:.0}), {off:.1} mm off its zone"
+        );
+    }
+    assert_eq!(
+        w["counts"]["dropped"].as_u64(),
+        Some(0),
+        "truth: {}",
+        w["counts"]
+    );
+    assert_eq!(
+        w["counts"]["knocked"].as_u64(),
+        Some(0),
+        "truth: {}",
+        w["counts"]
+    );
+    eprintln!(
+        "sort: 12 blocks in {:.1} s of planner time ({:.1} s wall)",
+        s["duration_s"].as_f64().unwrap_or(f64::NAN),
+        set.elapsed_s()
+    );
+}

@@ -46,6 +46,9 @@ pub enum TaskArg {
     /// "To the sky": one tower as high as the arm reaches, any colours; on the virtual cell a
     /// random scene of twelve blocks (the eight and four repeats; `--scene-seed`, default 1).
     Sky,
+    /// "Pick 'n sort": every block to its colour's zone of `[sort]`; on the virtual cell the
+    /// same twelve-block scene as the sky's.
+    Sort,
 }
 
 impl TaskArg {
@@ -56,6 +59,7 @@ impl TaskArg {
             TaskArg::Line => "line",
             TaskArg::PickStack => "pick-stack",
             TaskArg::Sky => "sky",
+            TaskArg::Sort => "sort",
         }
     }
 }
@@ -263,14 +267,15 @@ impl Args {
         if !self.real {
             let seed = self.cell_seed.to_string();
             let mut a = base(&["--run-dir", &path_arg(&sim), "--seed", &seed]);
-            let scene_seed = match (self.scene_seed, self.task) {
-                (None, TaskArg::Sky) => Some(1),
-                (seed, _) => seed,
+            let twelve = matches!(self.task, TaskArg::Sky | TaskArg::Sort);
+            let scene_seed = match self.scene_seed {
+                None if twelve => Some(1),
+                seed => seed,
             };
             if let Some(seed) = scene_seed {
                 a.extend(["--scene-seed".to_owned(), seed.to_string()]);
             }
-            if self.task == TaskArg::Sky {
+            if twelve {
                 // Twelve blocks: "given 12 or more".
                 a.extend(["--distractors".to_owned(), SKY_EXTRA_BLOCKS.to_string()]);
             }

@@ -63,7 +63,7 @@ impl TaskStartRequest {
                 bad(
                     "task_start.task",
                     format!("{:?}", self.task),
-                    "not a task (stack, line, pick-stack, place, sky)",
+                    "not a task (stack, line, pick-stack, place, sky, sort)",
                 )
             })?;
         let mut colors = Vec::new();

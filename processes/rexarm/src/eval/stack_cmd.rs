@@ -262,6 +262,7 @@ pub(super) fn text_report(
             TaskChoice::Line => "line",
             TaskChoice::PickStack => "pick-stack",
             TaskChoice::Sky => "sky",
+            TaskChoice::Sort => "sort",
         },
         r.colors.join(" "),
         r.seed,

@@ -59,6 +59,9 @@ pub enum TaskChoice {
     /// "To the sky": one tower as high as the arm reaches, any colours, from the eight
     /// colours and `--extra-blocks` repeats (4 by default: twelve blocks).
     Sky,
+    /// "Pick 'n sort": every block to its colour's zone of `[sort]`, flat and square; the
+    /// eight colours and `--extra-blocks` repeats (4 by default).
+    Sort,
 }
 
 /// What to evaluate. In JSON (a shard's `run`) without `threads`, `lab` and `shard`, which do
@@ -124,7 +127,7 @@ impl StackEvalOptions {
             task,
             colors: Vec::new(),
             pre_stacked_fraction: 0.3,
-            extra_blocks: if task == TaskChoice::Sky {
+            extra_blocks: if matches!(task, TaskChoice::Sky | TaskChoice::Sort) {
                 SKY_EXTRA_BLOCKS
             } else {
                 0
@@ -207,6 +210,7 @@ impl StackEvalOptions {
             TaskChoice::Stack => Ok(Task::Stack),
             TaskChoice::Line => Ok(Task::Line),
             TaskChoice::Sky => Ok(Task::Sky),
+            TaskChoice::Sort => Ok(Task::Sort),
             TaskChoice::PickStack => {
                 let colors: Vec<BlockColor> = if self.colors.is_empty() {
                     cfg.colors.iter().copied().take(3).collect()

@@ -487,8 +487,8 @@ pub fn target_colors(ctx: &RunContext<'_>) -> Vec<BlockColor> {
         Task::PickStack(c) => c.to_vec(),
         Task::Place { color, .. } => vec![color],
         Task::Stack | Task::Line => ctx.planner.colors.clone(),
-        // Bound by the planner as it goes (see `run_job`).
-        Task::Sky => Vec::new(),
+        // Bound by the planner as it goes (see `run_job`); the sort's are the blocks'.
+        Task::Sky | Task::Sort => Vec::new(),
     }
 }
 

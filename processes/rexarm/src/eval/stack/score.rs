@@ -141,6 +141,7 @@ pub fn check_world(
                 detail,
             }
         }
+        Task::Sort => check_sort(cfg, world),
         Task::Line => {
             let line = cfg.tuning.line;
             let (sin, cos) = line.angle_rad.sin_cos();
@@ -192,6 +193,79 @@ pub fn check_world(
                 detail,
             }
         }
+    }
+}
+
+/// A sorted block's yaw is within this of the zone's grid, deg (issue 17: "square").
+pub const MAX_SORT_YAW_DEG: f64 = 5.0;
+
+/// Pick 'n sort: every block free, on the board (not on another), inside its colour's zone
+/// (the grid of spots grown by half a spacing), at most [`MAX_TILT_DEG`] from flat and
+/// [`MAX_SORT_YAW_DEG`] from square to the grid.
+fn check_sort(cfg: &PlannerConfig, world: &World) -> WorldCheck {
+    let s = cfg.block_size_mm;
+    let margin = 0.5
+        * (cfg
+            .sort
+            .warm_spots_mm
+            .get(1)
+            .zip(cfg.sort.warm_spots_mm.first()))
+        .map_or(s, |(a, b)| (a[0] - b[0]).hypot(a[1] - b[1]));
+    let inside = |spots: &[[f64; 2]], c: [f64; 3]| {
+        let (lo_x, hi_x) = spots
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), p| {
+                (l.min(p[0]), h.max(p[0]))
+            });
+        let (lo_y, hi_y) = spots
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), p| {
+                (l.min(p[1]), h.max(p[1]))
+            });
+        c[0] >= lo_x - margin
+            && c[0] <= hi_x + margin
+            && c[1] >= lo_y - margin
+            && c[1] <= hi_y + margin
+    };
+    let quarter = std::f64::consts::FRAC_PI_2;
+    let mut faults = Vec::new();
+    let mut worst_tilt: f64 = 0.0;
+    for b in world.blocks() {
+        let tilt = b.tilt_rad.to_degrees();
+        worst_tilt = worst_tilt.max(tilt);
+        let turn = ((b.yaw_rad + quarter / 2.0).rem_euclid(quarter) - quarter / 2.0)
+            .abs()
+            .to_degrees();
+        let fault = if b.held {
+            Some("still held".to_owned())
+        } else if !inside(cfg.sort.spots_of(b.color), b.centre_mm) {
+            Some(format!(
+                "at ({:.0}, {:.0}) mm, outside its zone",
+                b.centre_mm[0], b.centre_mm[1]
+            ))
+        } else if (b.centre_mm[2] - 0.5 * s).abs() > 0.25 * s {
+            Some("not on the board".to_owned())
+        } else if tilt > MAX_TILT_DEG {
+            Some(format!("tilted {tilt:.1} deg"))
+        } else if turn > MAX_SORT_YAW_DEG {
+            Some(format!("turned {turn:.1} deg off square"))
+        } else {
+            None
+        };
+        if let Some(f) = fault {
+            faults.push(format!("{} (block {}) {f}", b.color.name(), b.id));
+        }
+    }
+    WorldCheck {
+        agrees: faults.is_empty(),
+        stack: Vec::new(),
+        max_misalignment_mm: None,
+        max_tilt_deg: worst_tilt,
+        detail: if faults.is_empty() {
+            "every block flat and square in its zone".to_owned()
+        } else {
+            faults.join("; ")
+        },
     }
 }
 

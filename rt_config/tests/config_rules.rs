@@ -171,7 +171,8 @@ rule!(buffer_clear_of_the_base: "task.buffer_min_x_mm" = "-50.0" => "task.buffer
 rule!(sort_warm_colors_of_the_cell: "sort.warm_colors" = "[\"red\", \"mauve\"]" => "sort.warm_colors[1]", "\"mauve\"", "not one of blocks.colors");
 rule!(sort_warm_colors_once: "sort.warm_colors" = "[\"red\", \"red\"]" => "sort.warm_colors[1]", "\"red\"", "given twice");
 rule!(sort_spacing_above_a_block: "sort.spacing_mm" = "30.0" => "sort.spacing_mm", "30", "outside");
-rule!(sort_spots_in_reach: "sort.warm_x_mm" = "200.0" => "sort.warm_x_mm", "275", "puts a spot of the warm zone 313.2 mm from the base axis");
+rule!(sort_spots_in_reach: "sort.warm_x_mm" = "200.0" => "sort.warm_x_mm", "200", "a spot of the warm zone is at (275.0, 150.0) mm: 313.2 mm from the base axis, outside the reach");
+rule!(sort_spots_on_the_board: "sort.rows" = "6" => "sort.warm_x_mm", "0", "sort.rows = 6");
 rule!(sort_zones_apart: "sort.cool_y_mm" = "175.0" => "sort.cool_y_mm", "175", "overlaps the warm one");
 
 rule!(fifo_priority_at_least_1: "realtime.priority" = "0" => "realtime.priority", "0", "outside 1..=99, the priorities of realtime.policy = \"fifo\"");

@@ -22,44 +22,47 @@ fn strings(v: &serde_json::Value) -> Vec<String> {
         .collect()
 }
 
+/// The supervised set runs `task` on its twelve-block scene to the end (exit 0, the planner's
+/// summary says done); returns the summary and the world's truth, nothing dropped or knocked.
+fn run_event(tag: &str, task: &str) -> (serde_json::Value, serde_json::Value, f64) {
+    let names = ServiceNames::isolated(tag).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let mut set = SupervisedSet::start(dir.path(), names.namespace(), &["--task", task]);
+    let code = set.wait_exit(RUN_TIMEOUT);
+    assert_eq!(code, Some(0), "the run did not end with the task done");
+    let s = set.json("summary.json");
+    assert_eq!(s["task"], task, "{s}");
+    assert_eq!(s["success"], true, "{s}");
+    let w = set.json("sim/world_summary.json");
+    assert_eq!(w["blocks"].as_array().map(Vec::len), Some(12), "truth: {w}");
+    for count in ["dropped", "knocked"] {
+        assert_eq!(
+            w["counts"][count].as_u64(),
+            Some(0),
+            "truth: {}",
+            w["counts"]
+        );
+    }
+    (s, w, set.elapsed_s())
+}
+
 /// To the sky: twelve blocks on the board (the eight colours and four repeats), one tower as
 /// high as the arm places (eight at the cell's stack location: the ninth is out of reach).
 #[test]
 fn the_real_set_builds_the_sky_tower_from_twelve_blocks() {
-    let names = ServiceNames::isolated("events-sky").unwrap();
-    let dir = tempfile::tempdir().unwrap();
-    let mut set = SupervisedSet::start(dir.path(), names.namespace(), &["--task", "sky"]);
-    let code = set.wait_exit(RUN_TIMEOUT);
-    assert_eq!(code, Some(0), "the run did not end with the task done");
-    let s = set.json("summary.json");
-    assert_eq!(s["task"], "sky", "{s}");
-    assert_eq!(s["success"], true, "{s}");
+    let (s, w, wall_s) = run_event("events-sky", "sky");
     let order = strings(&s["order"]);
     assert_eq!(order.len(), 8, "{s}");
     assert_eq!(s["sky_limit"], "reach", "{s}");
     assert_eq!(s["reachable_layers"].as_u64(), Some(8), "{s}");
-    let w = set.json("sim/world_summary.json");
-    assert_eq!(w["blocks"].as_array().map(Vec::len), Some(12), "truth: {w}");
     // Any colours: the tower stands as high as the planner says it built it.
     let truth = strings(&w["stack"]["colors"]);
     assert_eq!(truth.len(), order.len(), "truth: {}", w["stack"]);
-    assert_eq!(
-        w["counts"]["dropped"].as_u64(),
-        Some(0),
-        "truth: {}",
-        w["counts"]
-    );
-    assert_eq!(
-        w["counts"]["knocked"].as_u64(),
-        Some(0),
-        "truth: {}",
-        w["counts"]
-    );
     eprintln!(
         "sky: {} blocks high in {:.1} s of planner time ({:.1} s wall)",
         order.len(),
         s["duration_s"].as_f64().unwrap_or(f64::NAN),
-        set.elapsed_s()
+        wall_s
     );
 }
 
@@ -67,22 +70,13 @@ fn the_real_set_builds_the_sky_tower_from_twelve_blocks() {
 /// judged on the world's truth: inside the zone's grid, on the board, flat and square.
 #[test]
 fn the_real_set_sorts_twelve_blocks_into_their_zones() {
-    let names = ServiceNames::isolated("events-sort").unwrap();
-    let dir = tempfile::tempdir().unwrap();
-    let mut set = SupervisedSet::start(dir.path(), names.namespace(), &["--task", "sort"]);
-    let code = set.wait_exit(RUN_TIMEOUT);
-    assert_eq!(code, Some(0), "the run did not end with the task done");
-    let s = set.json("summary.json");
-    assert_eq!(s["task"], "sort", "{s}");
-    assert_eq!(s["success"], true, "{s}");
+    let (s, w, wall_s) = run_event("events-sort", "sort");
     let cell = rt_config::CellConfig::load(
         std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../config/cell.toml"),
     )
     .unwrap();
     let sort = cell.sort();
-    let w = set.json("sim/world_summary.json");
     let blocks = w["blocks"].as_array().unwrap();
-    assert_eq!(blocks.len(), 12, "truth: {w}");
     for b in blocks {
         let color = b["color"].as_str().unwrap().to_owned();
         let warm = sort.warm_colors.contains(&color);
@@ -97,22 +91,16 @@ fn the_real_set_sorts_twelve_blocks_into_their_zones() {
             off <= 15.0,
             "truth: {color} at ({x:.0}, {y:.0}), {off:.1} mm off its zone"
         );
+        let yaw = b["yaw_deg"].as_f64().unwrap();
+        let turn = ((yaw + 45.0).rem_euclid(90.0) - 45.0).abs();
+        assert!(
+            turn <= 5.0,
+            "truth: {color} turned {turn:.1} deg off square"
+        );
     }
-    assert_eq!(
-        w["counts"]["dropped"].as_u64(),
-        Some(0),
-        "truth: {}",
-        w["counts"]
-    );
-    assert_eq!(
-        w["counts"]["knocked"].as_u64(),
-        Some(0),
-        "truth: {}",
-        w["counts"]
-    );
     eprintln!(
         "sort: 12 blocks in {:.1} s of planner time ({:.1} s wall)",
         s["duration_s"].as_f64().unwrap_or(f64::NAN),
-        set.elapsed_s()
+        wall_s
     );
 }

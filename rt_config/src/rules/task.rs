@@ -177,14 +177,54 @@ pub(super) fn sort(c: &Check<'_>, file: &CellFile) -> Result<(), ConfigError> {
     c.int_within("sort.columns", s.columns, 1, 6, "")?;
     c.int_within("sort.rows", s.rows, 1, 6, "")?;
     let block = file.blocks.size_mm;
-    c.within("sort.spacing_mm", s.spacing_mm, block + 5.0, 150.0, "mm")?;
-    let place = Place { c, file };
+    c.finite("sort.spacing_mm", s.spacing_mm)?;
+    c.require(
+        block + 5.0 <= s.spacing_mm && s.spacing_mm <= 150.0,
+        "sort.spacing_mm",
+        s.spacing_mm,
+        || {
+            format!(
+                "outside {}..=150 mm: at least a block (blocks.size_mm = {block}) and 5 mm",
+                block + 5.0
+            )
+        },
+    )?;
+    let (board, arm) = (file.board.size_mm, &file.arm);
+    let edge = board / 2.0 - block / 2.0;
     for (warm, name) in [(true, "warm"), (false, "cool")] {
         let (kx, ky) = (format!("sort.{name}_x_mm"), format!("sort.{name}_y_mm"));
+        let (cx, cy) = if warm {
+            (s.warm_x_mm, s.warm_y_mm)
+        } else {
+            (s.cool_x_mm, s.cool_y_mm)
+        };
+        c.finite(&kx, cx)?;
+        c.finite(&ky, cy)?;
         for [x, y] in s.spots_mm(warm) {
-            place.on_board(&kx, x)?;
-            place.on_board(&ky, y)?;
-            place.in_reach((&kx, x), (&ky, y), &format!("a spot of the {name} zone"))?;
+            let r = x.hypot(y);
+            let fits = x.abs() <= edge && y.abs() <= edge;
+            let reached = arm.reach_min_mm <= r && r <= arm.reach_max_mm;
+            c.require(fits && reached, &kx, cx, || {
+                format!(
+                    "with {ky} = {cy}, sort.columns = {}, sort.rows = {} and sort.spacing_mm = {} \
+                     a spot of the {name} zone is at ({x:.1}, {y:.1}) mm: {}",
+                    s.columns,
+                    s.rows,
+                    s.spacing_mm,
+                    if fits {
+                        format!(
+                            "{r:.1} mm from the base axis, outside the reach \
+                             arm.reach_min_mm..arm.reach_max_mm = {}..{} mm",
+                            arm.reach_min_mm, arm.reach_max_mm
+                        )
+                    } else {
+                        format!(
+                            "off the board (|x|, |y| <= {edge} mm with board.size_mm = {board}, \
+                             blocks.size_mm = {block})"
+                        )
+                    }
+                )
+            })?;
         }
     }
     let apart = s.spots_mm(true).iter().all(|a| {
@@ -192,12 +232,13 @@ pub(super) fn sort(c: &Check<'_>, file: &CellFile) -> Result<(), ConfigError> {
             .iter()
             .all(|b| (a[0] - b[0]).hypot(a[1] - b[1]) >= s.spacing_mm)
     });
-    c.require(
-        apart,
-        "sort.cool_y_mm",
-        s.cool_y_mm,
-        || "the cool zone overlaps the warm one",
-    )
+    c.require(apart, "sort.cool_y_mm", s.cool_y_mm, || {
+        format!(
+            "the cool zone (sort.cool_x_mm = {}) overlaps the warm one (sort.warm_x_mm = {}, \
+             sort.warm_y_mm = {}; sort.columns = {}, sort.rows = {}, sort.spacing_mm = {})",
+            s.cool_x_mm, s.warm_x_mm, s.warm_y_mm, s.columns, s.rows, s.spacing_mm
+        )
+    })
 }
 
 /// `[task]`: places on the board and inside the reach asked of the arm.

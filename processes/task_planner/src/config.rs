@@ -237,7 +237,40 @@ impl PlannerConfig {
             pump_wait_ns: (u64::from(cell.gripper().ready_timeout_ms) + 1_000) * 1_000_000,
         };
         config.check_tuning()?;
+        config.check_sort_spots()?;
         Ok(config)
+    }
+
+    /// Every `[sort]` spot takes a block set down from the top (the planner's own placement,
+    /// on an empty board): the rules of the cell file know only the reach's radii.
+    fn check_sort_spots(&self) -> Result<(), SetupError> {
+        let empty = crate::scene::Scene {
+            frame_stamp_ns: 0,
+            blocks: Vec::new(),
+        };
+        let motion = crate::motion::MotionPlanner::new(self, &empty);
+        for (zone, spots) in [
+            ("warm", &self.sort.warm_spots_mm),
+            ("cool", &self.sort.cool_spots_mm),
+        ] {
+            for &[x, y] in spots {
+                let dest = crate::task::Dest {
+                    xy_mm: [x, y],
+                    layer: 1,
+                    support_z_mm: 0.0,
+                    yaw_rad: 0.0,
+                };
+                if let Err(e) = motion.place_poses(&[0.0; 6], &dest) {
+                    return Err(SetupError::SortSpot {
+                        zone,
+                        x_mm: x,
+                        y_mm: y,
+                        reason: e.to_string(),
+                    });
+                }
+            }
+        }
+        Ok(())
     }
 
     fn check_tuning(&self) -> Result<(), SetupError> {

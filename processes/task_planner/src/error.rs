@@ -34,6 +34,20 @@ pub enum SetupError {
     /// The arm calibration file (`--arm-calib`) or its flags.
     #[error("arm calibration: {0}")]
     ArmCalib(String),
+    /// A spot of a `[sort]` zone where the arm cannot set a block down from the top.
+    #[error(
+        "[sort]: the {zone} zone's spot at ({x_mm:.1}, {y_mm:.1}) mm cannot be placed on: {reason}"
+    )]
+    SortSpot {
+        /// `warm` or `cool`.
+        zone: &'static str,
+        /// World x, mm.
+        x_mm: f64,
+        /// World y, mm.
+        y_mm: f64,
+        /// What the motion planner said.
+        reason: String,
+    },
 }
 
 /// Why a motion could not be built.

@@ -586,7 +586,8 @@ impl Planner {
                 Decision::Done if self.sort_unplaced > 0 => {
                     self.fail(
                         format!(
-                            "{} block(s) in view found no free spot in their zone",
+                            "{} block(s) in view are out of their zone and cannot be put there \
+                             (no free spot, or no move planned)",
                             self.sort_unplaced
                         ),
                         events,

@@ -13,9 +13,9 @@ use crate::config::PlannerConfig;
 use crate::scene::{Scene, Seen};
 use crate::task::Slot;
 
-/// The sort's slots for `scene`, and how many blocks found no free spot in their zone. Blocks
-/// within half a block of a position in `skip` are left out (their moves could not be planned
-/// this time).
+/// The sort's slots for `scene`, and how many blocks are out of their zone with no slot: no
+/// free spot left there, or within half a block of a position in `skip` (their moves could not
+/// be planned this time). The task is not done while any is.
 pub fn sort_slots(scene: &Scene, cfg: &PlannerConfig, skip: &[[f64; 2]]) -> (Vec<Slot>, usize) {
     let s = cfg.block_size_mm;
     let tol = cfg.tuning.place_tolerance_mm;
@@ -23,6 +23,7 @@ pub fn sort_slots(scene: &Scene, cfg: &PlannerConfig, skip: &[[f64; 2]]) -> (Vec
     let mut slots: Vec<Slot> = Vec::new();
     let mut taken: Vec<[f64; 2]> = Vec::new();
     let mut loose: Vec<&Seen> = Vec::new();
+    let mut skipped = 0;
     for b in &scene.blocks {
         let spot = cfg
             .sort
@@ -39,7 +40,7 @@ pub fn sort_slots(scene: &Scene, cfg: &PlannerConfig, skip: &[[f64; 2]]) -> (Vec
                 taken.push(*p);
                 loose.push(b);
             }
-            _ if skip.iter().any(|p| b.distance_xy(*p) <= 0.5 * s) => {}
+            _ if skip.iter().any(|p| b.distance_xy(*p) <= 0.5 * s) => skipped += 1,
             None => loose.push(b),
         }
     }
@@ -65,7 +66,7 @@ pub fn sort_slots(scene: &Scene, cfg: &PlannerConfig, skip: &[[f64; 2]]) -> (Vec
         taken.push(p);
         slots.push(slot(loose.swap_remove(i), p));
     }
-    (slots, unplaced)
+    (slots, unplaced + skipped)
 }
 
 /// A block's yaw is square to the grid within this, rad (5 deg: issue 17's "square").

@@ -801,3 +801,22 @@ fn sky_slots_bind_the_nearest_loose_blocks_above_the_standing_layers() {
     );
     assert_eq!(more.len(), 3);
 }
+
+#[test]
+fn a_sort_spot_the_arm_cannot_place_on_is_refused_naming_it() {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../config/cell.toml");
+    let text = std::fs::read_to_string(path).unwrap();
+    // 60 mm apart around y = +-170: the far corners (+-90, +-200) are 219 mm out, past the
+    // top-down reach (the cell rules only know the reach's radii, 60..300 mm).
+    let text = text
+        .replace("spacing_mm = 50.0", "spacing_mm = 60.0")
+        .replace("warm_y_mm = 175.0", "warm_y_mm = 170.0");
+    let cell = rt_config::CellConfig::from_toml_str(&text, path).expect("the rules pass it");
+    let e = PlannerConfig::from_cell(&cell, crate::Tuning::default()).unwrap_err();
+    let message = e.to_string();
+    assert!(
+        message
+            .starts_with("[sort]: the warm zone's spot at (-90.0, 200.0) mm cannot be placed on"),
+        "{message}"
+    );
+}

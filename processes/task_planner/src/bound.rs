@@ -86,7 +86,7 @@ pub fn task_bound(
             frame_stamp_ns: 0,
             blocks: blocks.to_vec(),
         };
-        crate::core::sort_slots(&seen, cfg, &[]).0
+        crate::core::sort_slots(&seen, cfg, &[], &[]).0
     } else {
         task.slots(cfg)
     };

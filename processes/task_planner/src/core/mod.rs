@@ -167,6 +167,8 @@ pub struct Planner {
     sky_skip: Vec<[f64; 2]>,
     /// The sort: blocks in view that found no free spot in their zone at the last binding.
     sort_unplaced: usize,
+    /// The sort looked round from the leaning pose before ending.
+    sort_looked_round: bool,
 }
 
 impl Planner {
@@ -210,6 +212,7 @@ impl Planner {
             sky_limit: None,
             sky_skip: Vec::new(),
             sort_unplaced: 0,
+            sort_looked_round: false,
         }
     }
 
@@ -542,12 +545,15 @@ impl Planner {
     ) -> Option<PlanOut> {
         let s = self.cfg.block_size_mm;
         let mut skip = Vec::new();
+        // The sort's (block, spot) pairs whose moves could not be planned.
+        let mut bad_spots: Vec<([f64; 2], [f64; 2])> = Vec::new();
+        let mut failures = 0;
         let mut unplannable = None;
         let mut first = true;
         loop {
             match self.task {
                 Task::Sky => self.bind_sky(scene, &skip),
-                Task::Sort => self.bind_sort(scene, &skip),
+                Task::Sort => self.bind_sort(scene, &skip, &bad_spots),
                 _ => {}
             }
             let a = assess(
@@ -582,32 +588,21 @@ impl Planner {
                 }
                 self.satisfied = a.satisfied;
             }
+            if self.task == Task::Sort
+                && a.decision == Decision::Done
+                && let Some(out) = self.sort_before_done(q, scene, events)
+            {
+                return out;
+            }
             let m = match a.decision {
-                Decision::Done if self.sort_unplaced > 0 => {
-                    self.fail(
-                        format!(
-                            "{} block(s) in view are out of their zone and cannot be put there \
-                             (no free spot, or no move planned)",
-                            self.sort_unplaced
-                        ),
-                        events,
-                    );
-                    return None;
-                }
                 Decision::Done => {
                     self.phase = Phase::Done;
                     self.step = TaskStep::Done;
                     self.target = None;
                     let elapsed_s = self.elapsed_ns(now_ns) as f64 / 1e9;
                     self.message = format!("done in {elapsed_s:.1} s");
-                    if let Some((max, limit)) = self.sky() {
-                        self.message = format!(
-                            "{}: {} layers, stopped by {} (the arm places up to layer {max} \
-                             here)",
-                            self.message,
-                            self.slots.len(),
-                            limit.name()
-                        );
+                    if let Some(why) = self.sky_stop_note() {
+                        self.message = format!("{}: {why}", self.message);
                     }
                     events.push(LogEvent::Done {
                         elapsed_s,
@@ -677,8 +672,11 @@ impl Planner {
                         color: m.block.color,
                         reason: e.to_string(),
                     });
-                    skip.push(m.block.xy());
-                    if skip.len() >= MAX_UNPLANNABLE {
+                    if !(self.task == Task::Sort && sort::another_spot(&mut bad_spots, &m)) {
+                        skip.push(m.block.xy());
+                    }
+                    failures += 1;
+                    if failures >= MAX_UNPLANNABLE {
                         self.fail(format!("no move can be planned: {e}"), events);
                         return None;
                     }

@@ -121,6 +121,16 @@ impl Planner {
         self.slots = slots;
     }
 
+    /// For the sky at its end: how high and why it stopped, in words.
+    pub(super) fn sky_stop_note(&self) -> Option<String> {
+        let (max, limit) = self.sky()?;
+        Some(format!(
+            "{} layers, stopped by {} (the arm places up to layer {max} here)",
+            self.slots.len(),
+            limit.name()
+        ))
+    }
+
     /// For the sky: the highest layer the arm can place at the site, and why the tower stops
     /// where its slots end (`None` before the first picture, and for the other tasks).
     pub fn sky(&self) -> Option<(u32, SkyLimit)> {

@@ -8,15 +8,42 @@
 //! spot is moved to its own, one in the way of a spot is cleared. It ends when every block in
 //! view stands on a spot of its zone; a zone with no spot left for a block fails the task.
 
-use super::Planner;
+use super::{Check, MotionKind, PlanOut, Planner};
 use crate::config::PlannerConfig;
-use crate::scene::{Scene, Seen};
-use crate::task::Slot;
+use crate::events::LogEvent;
+use crate::motion::MotionPlanner;
+use crate::scene::{Scene, Seen, dist};
+use crate::task::{Move, Purpose, Slot};
+
+/// The sort tries a block on this many spots of its zone before it skips the block.
+const SPOTS_TRIED: usize = 2;
+
+/// After `m` could not be planned: whether its block is to be tried on another spot of its
+/// zone (the pair is then added to `bad`) rather than skipped this decision.
+pub(super) fn another_spot(bad: &mut Vec<([f64; 2], [f64; 2])>, m: &Move) -> bool {
+    let to_spot = matches!(m.purpose, Purpose::Place { .. } | Purpose::Fix { .. });
+    let tried = bad
+        .iter()
+        .filter(|(b, _)| dist(*b, m.block.xy()) < 1.0)
+        .count();
+    if to_spot && tried < SPOTS_TRIED {
+        bad.push((m.block.xy(), m.dest.xy_mm));
+        true
+    } else {
+        false
+    }
+}
 
 /// The sort's slots for `scene`, and how many blocks are out of their zone with no slot: no
 /// free spot left there, or within half a block of a position in `skip` (their moves could not
-/// be planned this time). The task is not done while any is.
-pub fn sort_slots(scene: &Scene, cfg: &PlannerConfig, skip: &[[f64; 2]]) -> (Vec<Slot>, usize) {
+/// be planned this time). A block is not bound to a spot it is paired with in `bad` (block,
+/// spot: that move could not be planned). The task is not done while any is left out.
+pub fn sort_slots(
+    scene: &Scene,
+    cfg: &PlannerConfig,
+    skip: &[[f64; 2]],
+    bad: &[([f64; 2], [f64; 2])],
+) -> (Vec<Slot>, usize) {
     let s = cfg.block_size_mm;
     let tol = cfg.tuning.place_tolerance_mm;
     let on_board = |b: &Seen| (b.top_mm[2] - s).abs() < s / 3.0;
@@ -55,6 +82,10 @@ pub fn sort_slots(scene: &Scene, cfg: &PlannerConfig, skip: &[[f64; 2]]) -> (Vec
                     .spots_of(b.color)
                     .iter()
                     .filter(|p| !taken.contains(p))
+                    .filter(|p| {
+                        !bad.iter()
+                            .any(|(at, spot)| b.distance_xy(*at) < 1.0 && spot == *p)
+                    })
                     .map(|p| (i, *p, b.distance_xy(*p)))
                     .min_by(|x, y| x.2.total_cmp(&y.2))
             })
@@ -90,10 +121,45 @@ fn slot(b: &Seen, spot: [f64; 2]) -> Slot {
 
 impl Planner {
     /// The sort's slots bound again to the blocks in view.
-    pub(super) fn bind_sort(&mut self, scene: &Scene, skip: &[[f64; 2]]) {
-        let (slots, unplaced) = sort_slots(scene, &self.cfg, skip);
+    pub(super) fn bind_sort(
+        &mut self,
+        scene: &Scene,
+        skip: &[[f64; 2]],
+        bad: &[([f64; 2], [f64; 2])],
+    ) {
+        let (slots, unplaced) = sort_slots(scene, &self.cfg, skip, bad);
         self.slot_offsets.resize(slots.len(), None);
         self.slots = slots;
         self.sort_unplaced = unplaced;
+    }
+
+    /// Before the sort ends: one look from the leaning observing pose for blocks the arm
+    /// itself hid (the sort knows no count of blocks), and a failure while a block in view is
+    /// out of its zone with no slot. `Some(out)`: the decision returns `out`; `None`: done.
+    pub(super) fn sort_before_done(
+        &mut self,
+        q: &[f64; 6],
+        scene: &Scene,
+        events: &mut Vec<LogEvent>,
+    ) -> Option<Option<PlanOut>> {
+        if !self.sort_looked_round {
+            self.sort_looked_round = true;
+            self.observe(Check::Decide, "looking round once more for hidden blocks");
+            let motion = MotionPlanner::with_hidden(&self.cfg, scene, &self.hidden);
+            let planned = motion.to_look_around(q, 1).ok();
+            return Some(planned.map(|p| self.send(p, MotionKind::ToHold, events)));
+        }
+        if self.sort_unplaced > 0 {
+            self.fail(
+                format!(
+                    "{} block(s) in view are out of their zone and cannot be put there (no free \
+                     spot, or no move planned)",
+                    self.sort_unplaced
+                ),
+                events,
+            );
+            return Some(None);
+        }
+        None
     }
 }

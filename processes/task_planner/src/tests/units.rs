@@ -820,3 +820,39 @@ fn a_sort_spot_the_arm_cannot_place_on_is_refused_naming_it() {
         "{message}"
     );
 }
+
+#[test]
+fn sort_slots_bind_the_nearest_free_spot_and_another_after_a_failed_move() {
+    let cfg = cfg();
+    let s = cfg.block_size_mm;
+    let warm = cfg.sort.warm_spots_mm.clone();
+    let cool = cfg.sort.cool_spots_mm.clone();
+    let sc = scene(vec![
+        // A red already on a warm spot, square: kept.
+        seen(BlockColor::Red, warm[0][0], warm[0][1], s),
+        // A red near the next warm spot; a blue (cool) near the warm zone too.
+        seen(BlockColor::Red, warm[1][0] + 20.0, warm[1][1] - 60.0, s),
+        seen(BlockColor::Blue, 150.0, 0.0, s),
+    ]);
+    let (slots, left) = crate::sort_slots(&sc, &cfg, &[], &[]);
+    assert_eq!(left, 0);
+    let spot_of = |slots: &[crate::task::Slot], c: BlockColor, k: usize| {
+        slots
+            .iter()
+            .filter(|x| x.color == c)
+            .nth(k)
+            .map(|x| x.xy_mm)
+    };
+    assert_eq!(spot_of(&slots, BlockColor::Red, 0), Some(warm[0]));
+    assert_eq!(spot_of(&slots, BlockColor::Red, 1), Some(warm[1]));
+    assert!(cool.contains(&spot_of(&slots, BlockColor::Blue, 0).unwrap()));
+    // The second red's move to its spot failed: another warm spot, not that one.
+    let red = [warm[1][0] + 20.0, warm[1][1] - 60.0];
+    let (again, left) = crate::sort_slots(&sc, &cfg, &[], &[(red, warm[1])]);
+    assert_eq!(left, 0);
+    let other = spot_of(&again, BlockColor::Red, 1).unwrap();
+    assert!(other != warm[1] && warm.contains(&other), "{other:?}");
+    // Skipped altogether: left out, and counted.
+    let (_, left) = crate::sort_slots(&sc, &cfg, &[red], &[]);
+    assert_eq!(left, 1);
+}

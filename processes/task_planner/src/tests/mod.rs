@@ -2,6 +2,7 @@
 //! from injected faults, the stale-detection rule, restarts and determinism.
 
 mod calibration;
+mod events;
 mod fake_cell;
 mod recovery;
 mod tasks;

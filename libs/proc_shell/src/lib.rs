@@ -1,6 +1,7 @@
 //! What every rexarm process repeats, written once: logging ([`init_logging`]), the cell's
-//! iceoryx2 configuration and node ([`iox`]), the main-loop heartbeat ([`heartbeat`]), and how a
-//! process ends ([`run_process`], [`Failure`]).
+//! iceoryx2 configuration and node ([`iox`]), the main-loop heartbeat ([`heartbeat`]), keeping
+//! off the servo loop's core ([`keep_off_the_servo_core`]), and how a process ends
+//! ([`run_process`], [`Failure`]).
 //!
 //! Every process (`processes/*`) and every test that talks to one creates its iceoryx2 node
 //! through [`node`] or [`node_with_signals`], so all of them load the same configuration
@@ -11,11 +12,14 @@
 #![warn(missing_docs)]
 #![cfg_attr(test, allow(clippy::unwrap_used, clippy::expect_used))]
 
+mod affinity;
 mod error;
 mod exit;
 pub mod heartbeat;
 pub mod iox;
+pub mod ports;
 
+pub use affinity::keep_off_the_servo_core;
 pub use error::ShellError;
 pub use exit::{EXIT_INPUT, EXIT_RUNTIME, Failure, run_process};
 pub use heartbeat::{Heartbeat, HeartbeatReader};

@@ -10,8 +10,9 @@
 # - opencv-doc: OpenCV's sample chessboard images (left01..left14.jpg), for the intrinsics test;
 # - python3-venv: the virtual environment of the Python test oracles (scripts/lib/pyenv.sh);
 # - chromium: the headless browser that loads the operator panel's page in its test
-#   (tests/tests/panel_page.rs; 123 MB download, 411 MB installed, about 25 s with --no-install-recommends).
-REXARM_APT_PACKAGES=(libopencv-dev clang libclang-dev pkg-config fonts-dejavu-core rt-tests libfreenect-dev libfreenect-bin opencv-doc python3-venv chromium)
+#   (tests/tests/panel_page.rs; 123 MB download, 411 MB installed, about 25 s with --no-install-recommends);
+# - openssl: the CLI that makes the fleet test's throwaway CA and router certificate (tests/tests/fleet.rs).
+REXARM_APT_PACKAGES=(libopencv-dev clang libclang-dev pkg-config fonts-dejavu-core rt-tests libfreenect-dev libfreenect-bin opencv-doc python3-venv chromium openssl)
 
 rexarm_log() { printf '\033[1m==> %s\033[0m\n' "$*" >&2; }
 

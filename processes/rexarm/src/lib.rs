@@ -19,6 +19,7 @@ mod colors_cmd;
 mod detect_cmd;
 pub mod eval;
 mod kinematics_cmd;
+pub mod live;
 pub mod mcap;
 mod plan_cmd;
 pub mod record;
@@ -81,6 +82,12 @@ pub enum Command {
     /// Publish a recording's samples (`record --mcap`) on iceoryx2 again, at the recorded pace,
     /// for the operator panel or the block detector; exits at the end.
     Replay(mcap::replay::ReplayArgs),
+    /// Serve the cell live to the Foxglove app over the Foxglove WebSocket protocol (the
+    /// channels of `record --mcap`: arm state and frames, status, task, camera, detections).
+    Foxglove(record::FoxgloveArgs),
+    /// A Foxglove WebSocket client for the terminal: subscribe to a server's channels (`rexarm
+    /// foxglove`'s) and report per channel the messages, rate, bandwidth and delay.
+    Watch(live::watch::WatchArgs),
     /// Evaluate on the virtual cell: `detect` (the vision path on rendered scenes), `stack` (the
     /// whole stack in lockstep on a virtual clock: success rate, task times).
     Eval(eval::EvalArgs),
@@ -136,6 +143,8 @@ pub fn run(cli: Cli) -> ExitCode {
         Command::Task(args) => (task_cmd::task(args), false),
         Command::Record(args) => (record::record(&cli.config, args), false),
         Command::Replay(args) => (mcap::replay::replay(args), false),
+        Command::Foxglove(args) => (record::foxglove(&cli.config, args), false),
+        Command::Watch(args) => (live::watch::watch(args), args.json),
         Command::Eval(args) => (eval::eval(&cli.config, args), args.what.json()),
         Command::Bound(args) => (bound_cmd::bound(&cli.config, args), args.what.json()),
         Command::Urdf(args) => (urdf_cmd::urdf_cmd(&cli.config, args), false),

@@ -122,23 +122,53 @@ fn detections(seq: u64, stamp_ns: u64, confidence: f64) -> BlockDetectionsV1 {
     d
 }
 
+/// Reads an MCAP's messages per topic.
+fn messages_per_topic(bytes: &[u8]) -> BTreeMap<String, Vec<mcap::Message<'_>>> {
+    let summary = mcap::read::Summary::read(bytes)
+        .unwrap()
+        .expect("a summary");
+    let mut per_topic: BTreeMap<String, Vec<mcap::Message<'_>>> = summary
+        .channels
+        .values()
+        .map(|c| (c.topic.clone(), Vec::new()))
+        .collect();
+    for m in mcap::MessageStream::new(bytes).unwrap() {
+        let m = m.unwrap();
+        per_topic.get_mut(&m.channel.topic).unwrap().push(m);
+    }
+    per_topic
+}
+
 /// Records a known run with the real binary into `file`; returns what was published.
 fn record_known_run(names: &ServiceNames, file: &Path, log: &Path) -> (Played, String) {
-    let mut child = spawn(
-        &[
-            "record",
-            "--mcap",
-            file.to_str().unwrap(),
-            "--namespace",
-            names.namespace(),
-            "--mcap-frame-hz",
-            "10",
-            "--mcap-raw-frame-hz",
-            "10",
-        ],
-        log,
-    );
+    let (played, stdout, ()) = record_known_run_with(names, file, log, &[], |_| ());
+    (played, stdout)
+}
+
+/// [`record_known_run`] with `extra` arguments, and `on_ready` called with the recorder's log
+/// once it is ready, before anything is published.
+fn record_known_run_with<R>(
+    names: &ServiceNames,
+    file: &Path,
+    log: &Path,
+    extra: &[&str],
+    on_ready: impl FnOnce(&str) -> R,
+) -> (Played, String, R) {
+    let mut args = vec![
+        "record",
+        "--mcap",
+        file.to_str().unwrap(),
+        "--namespace",
+        names.namespace(),
+        "--mcap-frame-hz",
+        "10",
+        "--mcap-raw-frame-hz",
+        "10",
+    ];
+    args.extend_from_slice(extra);
+    let mut child = spawn(&args, log);
     wait_for(log, "ready:", &mut child);
+    let ready = on_ready(&std::fs::read_to_string(log).unwrap());
     let node = proc_shell::node().unwrap();
     let state: Pub<ArmStateV1> =
         publisher(&node, names, services::ARM_STATE, services::ARM_STATE_QOS);
@@ -230,7 +260,7 @@ fn record_known_run(names: &ServiceNames, file: &Path, log: &Path) -> (Played, S
     let stdout = String::from_utf8_lossy(&output.stdout).into_owned();
     let stderr = std::fs::read_to_string(log).unwrap();
     assert!(output.status.success(), "{stdout}\n{stderr}");
-    (played, stdout)
+    (played, stdout, ready)
 }
 
 const RAW_TOPICS: [(&str, &str); 6] = [
@@ -251,19 +281,8 @@ fn a_recording_holds_every_channel_every_sample_and_monotonic_log_times() {
     assert!(stdout.contains("mcap "), "{stdout}");
 
     let bytes = std::fs::read(&file).unwrap();
-    let summary = mcap::read::Summary::read(&bytes)
-        .unwrap()
-        .expect("a summary");
-    let mut per_topic: BTreeMap<String, Vec<mcap::Message<'_>>> = summary
-        .channels
-        .values()
-        .map(|c| (c.topic.clone(), Vec::new()))
-        .collect();
+    let per_topic = messages_per_topic(&bytes);
     assert_eq!(per_topic.len(), 14, "{:?}", per_topic.keys());
-    for m in mcap::MessageStream::new(&bytes).unwrap() {
-        let m = m.unwrap();
-        per_topic.get_mut(&m.channel.topic).unwrap().push(m);
-    }
     let count = |topic: &str| per_topic[topic].len();
     for (topic, service) in RAW_TOPICS {
         let sent = &played.bytes[service];
@@ -532,6 +551,111 @@ fn bad_files_and_arguments_exit_1_naming_the_file_and_publish_nothing() {
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(
         err.contains("--mcap /proc/rexarm-mcap-test/run.mcap: cannot create"),
+        "{err}"
+    );
+}
+
+/// A Foxglove WebSocket client (the protocol as its spec writes it): subscribes to every
+/// channel the server advertises, then collects (topic, log time, payload) until the server
+/// closes the connection.
+fn live_client(url: &str) -> std::thread::JoinHandle<Vec<(String, u64, Vec<u8>)>> {
+    use tungstenite::client::IntoClientRequest;
+    use tungstenite::{Message, http::HeaderValue};
+
+    let addr: std::net::SocketAddr = url.trim_start_matches("ws://").parse().unwrap();
+    let mut request = url.into_client_request().unwrap();
+    request.headers_mut().insert(
+        "Sec-WebSocket-Protocol",
+        HeaderValue::from_static("foxglove.sdk.v1"),
+    );
+    let stream = std::net::TcpStream::connect(addr).unwrap();
+    stream
+        .set_read_timeout(Some(Duration::from_secs(10)))
+        .unwrap();
+    let (mut ws, _) = tungstenite::client(request, stream).unwrap();
+    let mut topics = BTreeMap::new();
+    while topics.is_empty() {
+        if let Message::Text(t) = ws.read().unwrap() {
+            let v: serde_json::Value = serde_json::from_str(&t).unwrap();
+            if v["op"] == "advertise" {
+                for c in v["channels"].as_array().unwrap() {
+                    let id = c["id"].as_u64().unwrap();
+                    topics.insert(id as u32, c["topic"].as_str().unwrap().to_owned());
+                }
+            }
+        }
+    }
+    let subscriptions: Vec<serde_json::Value> = topics
+        .keys()
+        .map(|id| serde_json::json!({"id": id, "channelId": id}))
+        .collect();
+    let subscribe = serde_json::json!({"op": "subscribe", "subscriptions": subscriptions});
+    ws.send(Message::Text(subscribe.to_string().into()))
+        .unwrap();
+    std::thread::spawn(move || {
+        let mut got = Vec::new();
+        while let Ok(m) = ws.read() {
+            if let Message::Binary(b) = m {
+                assert_eq!(b[0], 0x01, "message data");
+                let id = u32::from_le_bytes(b[1..5].try_into().unwrap());
+                let t = u64::from_le_bytes(b[5..13].try_into().unwrap());
+                got.push((topics[&id].clone(), t, b[13..].to_vec()));
+            }
+        }
+        got
+    })
+}
+
+#[test]
+fn the_live_server_sends_a_client_what_the_file_holds() {
+    let names = ServiceNames::isolated("mcap-live").unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("run.mcap");
+    let log = dir.path().join("record.log");
+    let extra = ["--foxglove", "127.0.0.1:0", "--foxglove-state-hz", "inf"];
+    let (_, stdout, client) = record_known_run_with(&names, &file, &log, &extra, |text| {
+        let url = text
+            .split_whitespace()
+            .find(|w| w.starts_with("ws://127.0.0.1:"))
+            .unwrap_or_else(|| panic!("no ws:// URL in the ready line:\n{text}"));
+        let client = live_client(url);
+        // The subscription reaches the server's sinks before the first sample.
+        std::thread::sleep(Duration::from_millis(500));
+        client
+    });
+    assert!(stdout.contains("foxglove ws://127.0.0.1:"), "{stdout}");
+    let live = client.join().unwrap();
+    let bytes = std::fs::read(&file).unwrap();
+    let per_topic = messages_per_topic(&bytes);
+    let mut json_topics = 0;
+    for (topic, messages) in per_topic.iter().filter(|(t, _)| !t.starts_with("/raw/")) {
+        json_topics += 1;
+        let sent: Vec<(u64, &[u8])> = live
+            .iter()
+            .filter(|(t, _, _)| t == topic)
+            .map(|(_, time, data)| (*time, data.as_slice()))
+            .collect();
+        let filed: Vec<(u64, &[u8])> = messages.iter().map(|m| (m.log_time, &*m.data)).collect();
+        assert_eq!(sent.len(), filed.len(), "{topic}: live vs file\n{stdout}");
+        assert!(
+            sent == filed,
+            "{topic}: the live messages differ from the file's"
+        );
+    }
+    assert_eq!(json_topics, 8);
+    assert_eq!(
+        live.iter().filter(|(t, _, _)| t == "/arm/state").count(),
+        STATES as usize
+    );
+}
+
+#[test]
+fn a_foxglove_server_beyond_loopback_needs_public() {
+    let out = rexarm(&["foxglove", "--bind", "0.0.0.0:0", "--namespace", "x"]);
+    assert_eq!(out.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("0.0.0.0:0") && err.contains("--public"),
         "{err}"
     );
 }

@@ -234,6 +234,12 @@ pub fn url_in(text: &str) -> Option<&str> {
     text[at..].split_whitespace().next()
 }
 
+/// The first `ws://` URL in a log line (`rexarm foxglove`'s `ready:` line names its own).
+pub fn ws_url_in(text: &str) -> Option<&str> {
+    let at = text.find("ws://")?;
+    text[at..].split_whitespace().next()
+}
+
 /// The last `n` lines of a file (for a failure message).
 pub fn tail(path: &Path, n: usize) -> Vec<String> {
     let Ok(text) = std::fs::read_to_string(path) else {

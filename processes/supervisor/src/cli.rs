@@ -17,11 +17,17 @@ pub const CAMERA_INGEST: &str = "camera_ingest";
 pub const BLOCK_DETECTOR: &str = "block_detector";
 /// The operator's web panel (optional: the set runs on without it).
 pub const OPERATOR_PANEL: &str = "operator_panel";
+/// The fleet gateway (optional, off by default: `--gateway`; not in [`ALL`]).
+pub const CELL_GATEWAY: &str = "cell_gateway";
+/// The live Foxglove server (`rexarm foxglove`; optional, off by default: `--foxglove`; not in
+/// [`ALL`]). Its log is `logs/foxglove.log`.
+pub const FOXGLOVE: &str = "foxglove";
 /// The planner.
 pub const TASK_PLANNER: &str = "task_planner";
 /// The command that calibrates the virtual cell's camera before the set starts.
 pub const LAB: &str = "rexarm";
-/// Every name, in launch order.
+/// Every name of the default set, in launch order (`cell_gateway`, when asked for, starts after
+/// the operator panel).
 pub const ALL: [&str; 6] = [
     VIRTUAL_CELL,
     SERVO_LOOP,
@@ -65,7 +71,8 @@ impl TaskArg {
 }
 
 /// The rexarm supervisor: starts virtual_cell (unless --real), servo_loop, camera_ingest,
-/// block_detector, operator_panel (unless --no-panel) and task_planner in that order, each once the one before has logged `ready:`;
+/// block_detector, operator_panel (unless --no-panel), cell_gateway (with --gateway) and task_planner
+/// in that order, each once the one before has logged `ready:`;
 /// restarts a process that dies (bounded, with back-off); stops all in reverse order on Ctrl-C,
 /// SIGTERM or the end of the task; exits with the task's result.
 #[derive(Debug, Clone, Parser)]
@@ -131,6 +138,27 @@ pub struct Args {
     /// needs REXARM_PANEL_TOKEN in the environment, which it inherits.
     #[arg(long, value_name = "IP:PORT", conflicts_with = "no_panel")]
     pub panel_listen: Option<std::net::SocketAddr>,
+    /// Serve the cell live to the Foxglove app: start `rexarm foxglove --bind HOST:PORT`
+    /// (default 127.0.0.1:8765; loopback only) with the set, an optional member like the panel.
+    #[arg(long, value_name = "HOST:PORT", num_args = 0..=1, default_missing_value = "127.0.0.1:8765")]
+    pub foxglove: Option<std::net::SocketAddr>,
+    /// Put the cell on the fleet's zenoh network: start `cell_gateway` (an optional member, like
+    /// the panel) with the set's namespace and the `--gateway-*` flags below.
+    #[arg(long, requires_all = ["gateway_cell_id", "gateway_auth", "gateway_ca"])]
+    pub gateway: bool,
+    /// The router the gateway connects to (`cell_gateway --connect`, default its
+    /// tls/127.0.0.1:7447).
+    #[arg(long, value_name = "tls/HOST:PORT", requires = "gateway")]
+    pub gateway_connect: Option<String>,
+    /// This cell's id on the fleet (`cell_gateway --cell-id`).
+    #[arg(long, value_name = "ID", requires = "gateway")]
+    pub gateway_cell_id: Option<String>,
+    /// The gateway's `user:password` file (`cell_gateway --auth`).
+    #[arg(long, value_name = "FILE", requires = "gateway")]
+    pub gateway_auth: Option<PathBuf>,
+    /// The CA certificate the router's is checked against (`cell_gateway --ca`).
+    #[arg(long, value_name = "FILE", requires = "gateway")]
+    pub gateway_ca: Option<PathBuf>,
     /// Restarts allowed per process per run.
     #[arg(long, default_value_t = 5)]
     pub max_restarts: u32,
@@ -250,7 +278,8 @@ impl Args {
                     ready_timeout_ns: self.ready_timeout_ms.saturating_mul(1_000_000),
                     role,
                 },
-                program: bin_dir.join(name),
+                // `rexarm foxglove` is a subcommand of the CLI, not a binary of its own.
+                program: bin_dir.join(if name == FOXGLOVE { LAB } else { name }),
                 args,
             });
         };
@@ -330,6 +359,27 @@ impl Args {
             }
             panel.extend(arm.iter().cloned());
             push(OPERATOR_PANEL, Role::Optional, panel);
+        }
+        if let Some(bind) = self.foxglove {
+            let bind = bind.to_string();
+            let mut a = vec!["--config".to_owned(), c.clone(), "foxglove".into()];
+            a.extend(["--namespace", &ns, "--bind", &bind, "--heartbeat"].map(str::to_owned));
+            push(FOXGLOVE, Role::Optional, a);
+        }
+        if self.gateway {
+            let mut gateway = base(&[]);
+            let flags = [
+                ("--cell-id", self.gateway_cell_id.clone()),
+                ("--connect", self.gateway_connect.clone()),
+                ("--auth", self.gateway_auth.as_deref().map(path_arg)),
+                ("--ca", self.gateway_ca.as_deref().map(path_arg)),
+            ];
+            for (flag, value) in flags {
+                if let Some(v) = value {
+                    gateway.extend([flag.to_owned(), v]);
+                }
+            }
+            push(CELL_GATEWAY, Role::Optional, gateway);
         }
         if !self.no_planner {
             let summary = path_arg(&self.run_dir.join("summary.json"));
@@ -457,6 +507,61 @@ mod tests {
             l[2].args
                 .ends_with(&["--calib".to_owned(), "cal.toml".to_owned()])
         );
+    }
+
+    #[test]
+    fn foxglove_is_off_by_default_and_is_the_cli_s_subcommand_when_asked() {
+        let l = parse(&[]).launches(Path::new("/b")).unwrap();
+        assert!(l.iter().all(|l| l.spec.name != FOXGLOVE));
+        let l = parse(&["--namespace", "ns1", "--foxglove"])
+            .launches(Path::new("/b"))
+            .unwrap();
+        let f = l.iter().find(|l| l.spec.name == FOXGLOVE).unwrap();
+        assert_eq!(f.program, PathBuf::from("/b/rexarm"));
+        assert_eq!(
+            f.args.join(" "),
+            "--config c.toml foxglove --namespace ns1 --bind 127.0.0.1:8765 --heartbeat"
+        );
+        assert_eq!(f.spec.role, Role::Optional);
+        let l = parse(&["--foxglove", "127.0.0.1:9000"])
+            .launches(Path::new("/b"))
+            .unwrap();
+        assert!(
+            l.iter()
+                .any(|l| l.args.join(" ").contains("--bind 127.0.0.1:9000"))
+        );
+    }
+
+    #[test]
+    fn the_gateway_is_off_by_default_and_starts_before_the_planner_when_asked() {
+        let l = parse(&[]).launches(Path::new("/b")).unwrap();
+        assert!(l.iter().all(|l| l.spec.name != CELL_GATEWAY));
+        let a = parse(&[
+            "--namespace",
+            "ns1",
+            "--gateway",
+            "--gateway-cell-id",
+            "A",
+            "--gateway-connect",
+            "tls/10.0.0.2:7447",
+            "--gateway-auth",
+            "a.txt",
+            "--gateway-ca",
+            "ca.pem",
+        ]);
+        let l = a.launches(Path::new("/b")).unwrap();
+        let names: Vec<_> = l.iter().map(|l| l.spec.name.as_str()).collect();
+        assert_eq!(names[4..], [OPERATOR_PANEL, CELL_GATEWAY, TASK_PLANNER]);
+        assert_eq!(
+            l[5].args.join(" "),
+            "--config c.toml --namespace ns1 --cell-id A --connect tls/10.0.0.2:7447 \
+             --auth a.txt --ca ca.pem"
+        );
+        assert_eq!(l[5].spec.role, Role::Optional);
+        // The cell id, the credentials and the CA are required with --gateway, and the
+        // gateway's flags need --gateway.
+        assert!(Args::try_parse_from(["supervisor", "--gateway"]).is_err());
+        assert!(Args::try_parse_from(["supervisor", "--gateway-cell-id", "A"]).is_err());
     }
 
     #[test]

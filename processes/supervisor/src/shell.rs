@@ -218,6 +218,13 @@ impl Shell {
             {
                 tracing::info!("operator panel: {url}");
             }
+            if s.launch.spec.name == crate::cli::FOXGLOVE
+                && let Some(url) = children::ws_url_in(&l.text)
+            {
+                tracing::info!(
+                    "foxglove: {url} (Foxglove app: Open connection, Foxglove WebSocket)"
+                );
+            }
         }
         let echo = self.verbose
             || s.launch.spec.role == Role::Task

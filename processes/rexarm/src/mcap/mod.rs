@@ -16,6 +16,7 @@
 //! with the image); a sample older than the last on its channel is written at that last time
 //! (and counted), so log times never go back on a channel.
 
+pub mod encode;
 pub mod foxglove;
 pub mod raw;
 pub mod reader;
@@ -26,6 +27,7 @@ mod tests;
 pub mod wire_json;
 pub mod writer;
 
+pub use encode::{JsonEncoder, JsonMessage, Sample};
 pub use reader::{McapReadError, RawMessage, RawReader, Survey};
 pub use writer::{Decimator, McapRecorder, McapWriteError, RecorderOptions, WriteStats};
 

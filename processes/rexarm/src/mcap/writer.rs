@@ -5,14 +5,15 @@
 use std::collections::BTreeMap;
 use std::io::{Seek, Write};
 
-use kinematics::{Arm, FrameSet};
+use kinematics::Arm;
 use mcap::records::{MessageHeader, Metadata};
 use mcap::{Compression, WriteOptions, Writer};
 use shared_types::{ArmStateV1, ArmStatusV2, BlockDetectionsV1, CameraFrameV1, TaskStatusV2};
 use vision::Calibration;
 
+use super::encode::{JsonEncoder, JsonMessage, Sample};
 use super::raw::{RawKind, bytes_of};
-use super::{JsonChannel, foxglove, schemas, wire_json};
+use super::{JsonChannel, schemas};
 
 /// Keeps one sample per period of the stamps: the first whose `stamp_ns / period_ns` differs
 /// from the last one kept, so a stream denser than the period yields exactly one sample per
@@ -72,6 +73,18 @@ pub struct RecorderOptions {
     pub metadata: BTreeMap<String, String>,
 }
 
+impl RecorderOptions {
+    /// The JSON encoder of these settings.
+    pub fn encoder(&self) -> JsonEncoder {
+        JsonEncoder::new(
+            self.arm.clone(),
+            self.block_size_mm,
+            self.transforms_hz,
+            self.calibration.clone(),
+        )
+    }
+}
+
 /// A recording could not be written.
 #[derive(Debug, thiserror::Error)]
 pub enum McapWriteError {
@@ -113,8 +126,8 @@ pub struct McapRecorder<W: Write + Seek> {
     writer: Writer<W>,
     json: [ChannelState; JsonChannel::ALL.len()],
     raw: [ChannelState; RawKind::ALL.len()],
-    options: RecorderOptions,
-    transforms: Decimator,
+    encoder: JsonEncoder,
+    scratch: Vec<JsonMessage>,
     clamped: u64,
 }
 
@@ -157,13 +170,12 @@ impl<W: Write + Seek> McapRecorder<W> {
             state.id =
                 writer.add_channel(schema, &kind.topic(), schemas::RAW_ENCODING, &metadata)?;
         }
-        let transforms = Decimator::at_hz(options.transforms_hz);
         Ok(Self {
             writer,
             json,
             raw,
-            options,
-            transforms,
+            encoder: options.encoder(),
+            scratch: Vec::new(),
             clamped: 0,
         })
     }
@@ -198,24 +210,6 @@ impl<W: Write + Seek> McapRecorder<W> {
         Ok(())
     }
 
-    fn json(
-        &mut self,
-        ch: JsonChannel,
-        stamp_ns: u64,
-        seq: u64,
-        data: &[u8],
-    ) -> Result<(), McapWriteError> {
-        let state = &mut self.json[ch as usize];
-        Self::put(
-            &mut self.writer,
-            state,
-            &mut self.clamped,
-            stamp_ns,
-            seq,
-            data,
-        )
-    }
-
     fn raw(
         &mut self,
         kind: RawKind,
@@ -234,69 +228,72 @@ impl<W: Write + Seek> McapRecorder<W> {
         )
     }
 
-    /// One `arm/state` sample: raw, `/arm/state`, and `/tf` when the decimation keeps it.
-    pub fn arm_state(&mut self, s: &ArmStateV1) -> Result<(), McapWriteError> {
-        self.raw(RawKind::ArmState, s.stamp_ns, s.seq, bytes_of(s))?;
-        self.json(
-            JsonChannel::ArmState,
-            s.stamp_ns,
-            s.seq,
-            &wire_json::arm_state(s),
-        )?;
-        if self.transforms.take(s.stamp_ns) {
-            let chain = self
-                .options
-                .arm
-                .fk_frames(FrameSet::Upright, &s.position_rad);
-            let tf = foxglove::frame_transforms(s.stamp_ns, &chain);
-            self.json(JsonChannel::Transforms, s.stamp_ns, s.seq, &tf)?;
+    /// Writes `sample`'s raw bytes (a frame's only when `raw_frame`) and its JSON messages,
+    /// already encoded (by [`JsonEncoder::encode`], so a live server can share them).
+    pub fn write(
+        &mut self,
+        sample: Sample<'_>,
+        raw_frame: bool,
+        json: &[JsonMessage],
+    ) -> Result<(), McapWriteError> {
+        match sample {
+            Sample::State(s) => self.raw(RawKind::ArmState, s.stamp_ns, s.seq, bytes_of(s))?,
+            Sample::Status(s) => self.raw(RawKind::ArmStatus, s.stamp_ns, s.seq, bytes_of(s))?,
+            Sample::Task(s) => self.raw(RawKind::TaskStatus, s.stamp_ns, s.seq, bytes_of(s))?,
+            Sample::Blocks(d) => self.raw(RawKind::VisionBlocks, d.stamp_ns, d.seq, bytes_of(d))?,
+            Sample::Truth(d) => self.raw(RawKind::SimTruth, d.stamp_ns, d.seq, bytes_of(d))?,
+            Sample::Frame(f, _) if raw_frame => {
+                self.raw(RawKind::CameraFrame, f.stamp_ns, f.seq, bytes_of(f))?;
+            }
+            Sample::Frame(..) => {}
+        }
+        for m in json {
+            let state = &mut self.json[m.channel as usize];
+            Self::put(
+                &mut self.writer,
+                state,
+                &mut self.clamped,
+                m.stamp_ns,
+                m.seq,
+                &m.data,
+            )?;
         }
         Ok(())
     }
 
+    /// Encodes and writes one sample with the recorder's own encoder.
+    fn encode_and_write(&mut self, sample: Sample<'_>, raw: bool) -> Result<(), McapWriteError> {
+        let mut json = std::mem::take(&mut self.scratch);
+        json.clear();
+        self.encoder.encode(sample, &mut json);
+        let written = self.write(sample, raw, &json);
+        self.scratch = json;
+        written
+    }
+
+    /// One `arm/state` sample: raw, `/arm/state`, and `/tf` when the decimation keeps it.
+    pub fn arm_state(&mut self, s: &ArmStateV1) -> Result<(), McapWriteError> {
+        self.encode_and_write(Sample::State(s), true)
+    }
+
     /// One `arm/status` sample: raw and `/arm/status`.
     pub fn arm_status(&mut self, s: &ArmStatusV2) -> Result<(), McapWriteError> {
-        self.raw(RawKind::ArmStatus, s.stamp_ns, s.seq, bytes_of(s))?;
-        self.json(
-            JsonChannel::ArmStatus,
-            s.stamp_ns,
-            s.seq,
-            &wire_json::arm_status(s),
-        )
+        self.encode_and_write(Sample::Status(s), true)
     }
 
     /// One `task/status` sample: raw and `/task/status`.
     pub fn task_status(&mut self, s: &TaskStatusV2) -> Result<(), McapWriteError> {
-        self.raw(RawKind::TaskStatus, s.stamp_ns, s.seq, bytes_of(s))?;
-        self.json(
-            JsonChannel::TaskStatus,
-            s.stamp_ns,
-            s.seq,
-            &wire_json::task_status(s),
-        )
+        self.encode_and_write(Sample::Task(s), true)
     }
 
     /// One `vision/blocks` sample: raw, `/vision/annotations` and `/vision/blocks`.
     pub fn detections(&mut self, d: &BlockDetectionsV1) -> Result<(), McapWriteError> {
-        self.raw(RawKind::VisionBlocks, d.stamp_ns, d.seq, bytes_of(d))?;
-        let size_mm = self.options.block_size_mm;
-        let annotations = match &self.options.calibration {
-            Some(cal) => {
-                let project = |x: f64, y: f64, z: f64| cal.world_to_rgb(x, y, z);
-                foxglove::image_annotations(d, size_mm, Some(&project))
-            }
-            None => foxglove::image_annotations(d, size_mm, None),
-        };
-        self.json(JsonChannel::Annotations, d.stamp_ns, d.seq, &annotations)?;
-        let scene = foxglove::scene_update(d, "detections", size_mm, 1.0);
-        self.json(JsonChannel::Detections, d.stamp_ns, d.seq, &scene)
+        self.encode_and_write(Sample::Blocks(d), true)
     }
 
     /// One `sim/truth` sample: raw and `/sim/truth` (half transparent cubes).
     pub fn truth(&mut self, d: &BlockDetectionsV1) -> Result<(), McapWriteError> {
-        self.raw(RawKind::SimTruth, d.stamp_ns, d.seq, bytes_of(d))?;
-        let scene = foxglove::scene_update(d, "truth", self.options.block_size_mm, 0.5);
-        self.json(JsonChannel::Truth, d.stamp_ns, d.seq, &scene)
+        self.encode_and_write(Sample::Truth(d), true)
     }
 
     /// One camera frame: raw when `raw`, and `/camera/rgb` when its JPEG is given.
@@ -306,14 +303,7 @@ impl<W: Write + Seek> McapRecorder<W> {
         raw: bool,
         jpeg: Option<&[u8]>,
     ) -> Result<(), McapWriteError> {
-        if raw {
-            self.raw(RawKind::CameraFrame, f.stamp_ns, f.seq, bytes_of(f))?;
-        }
-        if let Some(jpeg) = jpeg {
-            let image = foxglove::compressed_image(f.stamp_ns, jpeg);
-            self.json(JsonChannel::CameraRgb, f.stamp_ns, f.seq, &image)?;
-        }
-        Ok(())
+        self.encode_and_write(Sample::Frame(f, jpeg), raw)
     }
 
     /// What was written so far.

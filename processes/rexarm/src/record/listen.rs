@@ -91,6 +91,8 @@ pub struct Listen<'a> {
     pub keep_rows: bool,
     /// Hand every sample to the MCAP writer (`--mcap`).
     pub tap: Option<&'a mut Tap>,
+    /// Beat on `health/heartbeat` (a member of the supervisor's set must).
+    pub heartbeat: bool,
 }
 
 type Sub<T> = Subscriber<ipc::Service, T, ()>;
@@ -320,6 +322,15 @@ pub fn listen(names: &ServiceNames, period_ns: u64, mut how: Listen<'_>) -> anyh
         return Err(anyhow!("interrupted before recording started"));
     }
     let ports = Ports::open(&node, names, how.tap.is_some())?;
+    let heartbeat = if how.heartbeat {
+        Some(proc_shell::Heartbeat::open(
+            &node,
+            names,
+            shared_types::ProcessKind::Cli,
+        )?)
+    } else {
+        None
+    };
     let extra = if ports.mcap.is_some() {
         format!(", {}, {}", names.arm_status(), names.sim_truth())
     } else {
@@ -345,7 +356,12 @@ pub fn listen(names: &ServiceNames, period_ns: u64, mut how: Listen<'_>) -> anyh
     let start = Instant::now();
     let mut next_picture = start;
     let mut task_ended = false;
+    let mut loops = 0u64;
     while !task_ended && node.wait(POLL).is_ok() {
+        loops += 1;
+        if let Some(h) = &heartbeat {
+            h.tick(loops);
+        }
         task_ended = poll_samples(&ports, names, &mut how, &mut seen)?;
         poll_frames(
             &ports,

@@ -1,6 +1,7 @@
-//! `rexarm record --mcap FILE`: the polling loop hands each sample to a writer thread, which
-//! encodes the JPEGs and the JSON and writes the file, so the loop that drains `arm/state`
-//! every 2 ms never waits on OpenCV, zstd or the disk.
+//! `rexarm record --mcap FILE` and `--foxglove ADDR`: the polling loop hands each sample to a
+//! writer thread, which encodes the JPEGs and the JSON once and writes them to the file and to
+//! the live server's clients, so the loop that drains `arm/state` every 2 ms never waits on
+//! OpenCV, zstd, the disk or a client.
 //!
 //! Frames travel in a small pool of boxes: when the writer is behind and no box is free, the
 //! frame is left out of the file and counted, never queued without bound.
@@ -20,7 +21,11 @@ use shared_types::{
     TaskStatusV2,
 };
 
-use crate::mcap::{Decimator, McapRecorder, RecorderOptions, WriteStats};
+use crate::live::{LiveServer, LiveStats};
+use crate::mcap::{
+    Decimator, JsonChannel, JsonEncoder, JsonMessage, McapRecorder, RecorderOptions, Sample,
+    WriteStats,
+};
 
 /// Frames in flight between the loop and the writer (1.5 MB each).
 pub const FRAME_POOL: usize = 4;
@@ -58,16 +63,66 @@ pub struct FrameRates {
 /// What the writer thread reports at the end.
 #[derive(Debug)]
 pub struct WriterReport {
-    /// Per channel.
-    pub stats: WriteStats,
+    /// Per channel of the file.
+    pub stats: Option<WriteStats>,
+    /// What the live server sent, and where it listened.
+    pub live: Option<LiveReport>,
     /// Frames whose JPEG failed (written raw only).
     pub jpeg_failures: u64,
+}
+
+/// What the live server sent, and the URL it listened on.
+type LiveReport = (String, LiveStats);
+
+/// Where the writer thread puts each sample.
+struct Outputs {
+    encoder: JsonEncoder,
+    mcap: Option<McapRecorder<BufWriter<File>>>,
+    live: Option<LiveServer>,
+}
+
+impl Outputs {
+    /// Whether a frame's JPEG is wanted: always for the file, for the live server only while a
+    /// client watches the camera.
+    fn want_jpeg(&self) -> bool {
+        self.mcap.is_some()
+            || self
+                .live
+                .as_ref()
+                .is_some_and(|l| l.watched(JsonChannel::CameraRgb))
+    }
+
+    fn put(
+        &mut self,
+        sample: Sample<'_>,
+        raw: bool,
+        json: &mut Vec<JsonMessage>,
+    ) -> anyhow::Result<()> {
+        json.clear();
+        self.encoder.encode(sample, json);
+        if let Some(m) = &mut self.mcap {
+            m.write(sample, raw, json)?;
+        }
+        if let Some(l) = &mut self.live {
+            l.log(json);
+        }
+        Ok(())
+    }
+
+    fn finish(self) -> anyhow::Result<(Option<WriteStats>, Option<LiveReport>)> {
+        let live = self.live.map(|l| {
+            let url = l.url();
+            (url, l.stop())
+        });
+        let stats = self.mcap.map(|m| m.finish()).transpose()?.map(|(s, _)| s);
+        Ok((stats, live))
+    }
 }
 
 /// How the loop feeds the writer.
 #[derive(Debug)]
 pub struct Tap {
-    path: PathBuf,
+    path: Option<PathBuf>,
     tx: Option<Sender<Item>>,
     pool: Receiver<Box<CameraFrameV1>>,
     raw_frames: Decimator,
@@ -100,50 +155,67 @@ pub fn jpeg(rgb: &[u8], quality: u8, scratch: &mut Vec<u8>) -> Result<Vec<u8>, S
 }
 
 fn write_all(
-    mut recorder: McapRecorder<BufWriter<File>>,
+    mut out: Outputs,
     rx: &Receiver<Item>,
     pool: &Sender<Box<CameraFrameV1>>,
     jpeg_quality: u8,
 ) -> anyhow::Result<WriterReport> {
     let mut scratch = Vec::new();
+    let mut json = Vec::new();
     let mut jpeg_failures = 0;
     for item in rx {
         match item {
-            Item::State(s) => recorder.arm_state(&s)?,
-            Item::Status(s) => recorder.arm_status(&s)?,
-            Item::Task(s) => recorder.task_status(&s)?,
-            Item::Blocks(d) => recorder.detections(&d)?,
-            Item::Truth(d) => recorder.truth(&d)?,
+            Item::State(s) => out.put(Sample::State(&s), true, &mut json)?,
+            Item::Status(s) => out.put(Sample::Status(&s), true, &mut json)?,
+            Item::Task(s) => out.put(Sample::Task(&s), true, &mut json)?,
+            Item::Blocks(d) => out.put(Sample::Blocks(&d), true, &mut json)?,
+            Item::Truth(d) => out.put(Sample::Truth(&d), true, &mut json)?,
             Item::Frame(f, raw, as_jpeg) => {
-                let image = as_jpeg.then(|| jpeg(&f.rgb, jpeg_quality, &mut scratch));
+                let image =
+                    (as_jpeg && out.want_jpeg()).then(|| jpeg(&f.rgb, jpeg_quality, &mut scratch));
                 jpeg_failures += u64::from(matches!(image, Some(Err(_))));
                 let image = image.and_then(Result::ok);
-                recorder.frame(&f, raw, image.as_deref())?;
+                out.put(Sample::Frame(&f, image.as_deref()), raw, &mut json)?;
                 // The loop may have finished and dropped the pool: the box is then freed here.
                 let _ = pool.try_send(f);
             }
         }
     }
-    let (stats, _) = recorder.finish()?;
+    let (stats, live) = out.finish()?;
     Ok(WriterReport {
         stats,
+        live,
         jpeg_failures,
     })
 }
 
 impl Tap {
-    /// Creates `path` and starts the writer (the file's header and channels are written now, so
-    /// an unwritable path fails before anything is subscribed).
+    /// Creates the file at `path` (when given) and starts the writer with the live server (when
+    /// given). The file's header and channels are written now, so an unwritable path fails
+    /// before anything is subscribed.
     pub fn start(
-        path: &Path,
+        path: Option<&Path>,
+        live: Option<LiveServer>,
         options: RecorderOptions,
         rates: &FrameRates,
     ) -> anyhow::Result<Self> {
         let jpeg_quality = rates.jpeg_quality;
-        let file = File::create(path)
-            .with_context(|| format!("--mcap {}: cannot create the file", path.display()))?;
-        let recorder = McapRecorder::new(BufWriter::new(file), options)
-            .with_context(|| format!("--mcap {}", path.display()))?;
+        let mcap = match path {
+            Some(path) => {
+                let file = File::create(path).with_context(|| {
+                    format!("--mcap {}: cannot create the file", path.display())
+                })?;
+                let recorder = McapRecorder::new(BufWriter::new(file), options.clone())
+                    .with_context(|| format!("--mcap {}", path.display()))?;
+                Some(recorder)
+            }
+            None => None,
+        };
+        let out = Outputs {
+            encoder: options.encoder(),
+            mcap,
+            live,
+        };
         let (tx, rx) = channel::bounded(QUEUE);
         let (pool_tx, pool) = channel::bounded(FRAME_POOL);
         for _ in 0..FRAME_POOL {
@@ -151,10 +223,10 @@ impl Tap {
         }
         let writer = std::thread::Builder::new()
             .name("mcap-writer".to_owned())
-            .spawn(move || write_all(recorder, &rx, &pool_tx, jpeg_quality))
+            .spawn(move || write_all(out, &rx, &pool_tx, jpeg_quality))
             .context("starting the MCAP writer thread")?;
         Ok(Self {
-            path: path.to_owned(),
+            path: path.map(Path::to_owned),
             tx: Some(tx),
             pool,
             raw_frames: Decimator::at_hz(rates.raw_hz),
@@ -204,41 +276,55 @@ impl Tap {
         }
     }
 
-    /// Closes the queue, lets the writer write what is queued and finish the file, and says
-    /// what the file holds.
+    /// Closes the queue, lets the writer write what is queued, finish the file and stop the
+    /// live server, and says what each holds or sent.
     pub fn finish(mut self) -> anyhow::Result<String> {
         drop(self.tx.take());
+        let what = self.path.as_ref().map_or_else(
+            || "--foxglove".to_owned(),
+            |p| format!("--mcap {}", p.display()),
+        );
         let report = self
             .writer
             .take()
             .ok_or_else(|| anyhow!("the MCAP writer was already joined"))?
             .join()
             .map_err(|_| anyhow!("the MCAP writer thread panicked"))?
-            .with_context(|| format!("--mcap {}", self.path.display()))?;
-        let bytes = std::fs::metadata(&self.path).map_or(0, |m| m.len());
-        let total: u64 = report.stats.channels.iter().map(|c| c.messages).sum();
-        let per: Vec<String> = report
-            .stats
-            .channels
-            .iter()
-            .map(|c| {
-                let mb = c.bytes as f64 / 1e6;
-                if mb >= 0.1 {
-                    format!("{} {} ({mb:.1} MB)", c.topic, c.messages)
-                } else {
-                    format!("{} {}", c.topic, c.messages)
-                }
-            })
-            .collect();
-        Ok(format!(
-            "mcap {}: {:.1} MB, {total} messages (before compression: {}); {} frames left out (writer behind), {} samples lost (queue), {} JPEG failures, {} stamps older than their channel's last",
-            self.path.display(),
-            bytes as f64 / 1e6,
-            per.join(", "),
-            self.frames_dropped,
-            self.lost,
-            report.jpeg_failures,
-            report.stats.clamped
-        ))
+            .context(what)?;
+        let mut lines = Vec::new();
+        if let (Some(path), Some(stats)) = (&self.path, &report.stats) {
+            let bytes = std::fs::metadata(path).map_or(0, |m| m.len());
+            let total: u64 = stats.channels.iter().map(|c| c.messages).sum();
+            let per: Vec<String> = stats
+                .channels
+                .iter()
+                .map(|c| {
+                    let mb = c.bytes as f64 / 1e6;
+                    if mb >= 0.1 {
+                        format!("{} {} ({mb:.1} MB)", c.topic, c.messages)
+                    } else {
+                        format!("{} {}", c.topic, c.messages)
+                    }
+                })
+                .collect();
+            lines.push(format!(
+                "mcap {}: {:.1} MB, {total} messages (before compression: {}); {} stamps older than their channel's last",
+                path.display(),
+                bytes as f64 / 1e6,
+                per.join(", "),
+                stats.clamped
+            ));
+        }
+        if let Some((url, live)) = &report.live {
+            lines.push(format!(
+                "foxglove {url}: {} messages sent to subscribed clients, {} made while nobody watched their channel, {} arm states left out by the live rate",
+                live.sent, live.unwatched, live.decimated
+            ));
+        }
+        lines.push(format!(
+            "{} frames left out (writer behind), {} samples lost (queue), {} JPEG failures",
+            self.frames_dropped, self.lost, report.jpeg_failures
+        ));
+        Ok(lines.join("\n"))
     }
 }

@@ -20,7 +20,8 @@
 //!
 //! With `--mcap FILE` (beside `--out`, or alone) it also subscribes to `arm/status` and
 //! `sim/truth`, takes every camera frame, and writes the MCAP of [`crate::mcap`] on a thread
-//! of its own ([`mcap_tap`]).
+//! of its own ([`mcap_tap`]). With `--foxglove [HOST:PORT]` the same messages go live to the
+//! Foxglove app ([`crate::live`]); `rexarm foxglove` is that alone.
 
 pub(crate) mod data;
 mod listen;
@@ -29,6 +30,7 @@ mod pictures;
 
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
+use std::net::SocketAddr;
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, anyhow};
@@ -38,11 +40,12 @@ use vision::Calibration;
 
 pub use data::{JOINTS_HEADER, JointRow, Recorded, TASK_HEADER, TaskRow};
 
+use crate::live::{self, LiveServer};
 use crate::{CliError, load_config};
 
-/// Arguments of `rexarm record` (at least one of `--out` and `--mcap`).
+/// Arguments of `rexarm record` (at least one of `--out`, `--mcap` and `--foxglove`).
 #[derive(Debug, Args)]
-#[command(group(ArgGroup::new("output").required(true).multiple(true).args(["out", "mcap"])))]
+#[command(group(ArgGroup::new("output").required(true).multiple(true).args(["out", "mcap", "foxglove"])))]
 pub struct RecordArgs {
     /// Directory to write the CSV files and pictures into (created if missing).
     #[arg(long)]
@@ -51,14 +54,25 @@ pub struct RecordArgs {
     /// JSON, camera frames as JPEG, detections on the image and in 3D, the arm's frames.
     #[arg(long, value_name = "FILE")]
     pub mcap: Option<PathBuf>,
-    /// Camera frames a second kept in the MCAP as JPEG (`/camera/rgb`); 0 for none.
+    /// Serve the MCAP's Foxglove channels live over the Foxglove WebSocket protocol on
+    /// HOST:PORT (default 127.0.0.1:8765; port 0 picks a free one), for the Foxglove app.
+    #[arg(long, value_name = "HOST:PORT", num_args = 0..=1, default_missing_value = live::DEFAULT_BIND)]
+    pub foxglove: Option<SocketAddr>,
+    /// Let `--foxglove` listen on an address other than loopback (the protocol has no
+    /// authentication: anyone who reaches the port sees the cell).
+    #[arg(long, requires = "foxglove")]
+    pub foxglove_public: bool,
+    /// `/arm/state` messages a second sent live (the file keeps every one); `inf` for all.
+    #[arg(long, default_value_t = live::DEFAULT_STATE_HZ, value_name = "HZ")]
+    pub foxglove_state_hz: f64,
+    /// Camera frames a second kept in the MCAP (and sent live) as JPEG (`/camera/rgb`); 0 for none.
     #[arg(long, default_value_t = 10.0, value_name = "HZ")]
     pub mcap_frame_hz: f64,
     /// Camera frames a second kept raw (`/raw/camera/frame`, 1.5 MB each, what `replay`
     /// gives the block detector); 0 for none.
     #[arg(long, default_value_t = 2.0, value_name = "HZ")]
     pub mcap_raw_frame_hz: f64,
-    /// Arm frame transforms (`/tf`) a second in the MCAP, from `arm/state`'s 1 kHz.
+    /// Arm frame transforms (`/tf`) a second in the MCAP (and live), from `arm/state`'s 1 kHz.
     #[arg(long, default_value_t = 50.0, value_name = "HZ")]
     pub mcap_tf_hz: f64,
     /// JPEG quality of the MCAP's `/camera/rgb`, 1 ..= 100.
@@ -73,6 +87,82 @@ pub struct RecordArgs {
     /// Also stop by itself once `task/status` says the task is done or failed.
     #[arg(long)]
     pub until_task_end: bool,
+    /// Beat on `health/heartbeat` (`rexarm foxglove --heartbeat` does, for the supervisor).
+    #[arg(skip)]
+    pub heartbeat: bool,
+}
+
+/// Arguments of `rexarm foxglove`: `rexarm record --foxglove` without a file.
+#[derive(Debug, Args)]
+pub struct FoxgloveArgs {
+    /// Where to listen: HOST:PORT (port 0 picks a free one).
+    #[arg(long, default_value = live::DEFAULT_BIND, value_name = "HOST:PORT")]
+    pub bind: SocketAddr,
+    /// Let `--bind` be an address other than loopback (the protocol has no authentication).
+    #[arg(long)]
+    pub public: bool,
+    /// `/arm/state` messages a second (of the servo loop's 1000); `inf` for all.
+    #[arg(long, default_value_t = live::DEFAULT_STATE_HZ, value_name = "HZ")]
+    pub state_hz: f64,
+    /// Camera frames a second sent as JPEG (`/camera/rgb`, made only while a client watches).
+    #[arg(long, default_value_t = 10.0, value_name = "HZ")]
+    pub frame_hz: f64,
+    /// Arm frame transforms (`/tf`) a second.
+    #[arg(long, default_value_t = 50.0, value_name = "HZ")]
+    pub tf_hz: f64,
+    /// JPEG quality of `/camera/rgb`, 1 ..= 100.
+    #[arg(long, default_value_t = 80, value_parser = clap::value_parser!(u8).range(1..=100))]
+    pub jpeg_quality: u8,
+    /// iceoryx2 service namespace of the set to serve.
+    #[arg(long, env = "REXARM_NAMESPACE", default_value = ServiceNames::DEFAULT_NAMESPACE)]
+    pub namespace: String,
+    /// Calibration for drawing the detections on the image (default: squares at their centres).
+    #[arg(long)]
+    pub calib: Option<PathBuf>,
+    /// Also stop by itself once `task/status` says the task is done or failed.
+    #[arg(long)]
+    pub until_task_end: bool,
+    /// Beat on `health/heartbeat` at 10 Hz, as a member of the supervisor's set does.
+    #[arg(long)]
+    pub heartbeat: bool,
+}
+
+/// `rexarm foxglove`: the live server alone.
+pub fn foxglove(config: &Path, args: &FoxgloveArgs) -> Result<String, CliError> {
+    let record_args = RecordArgs {
+        out: None,
+        mcap: None,
+        foxglove: Some(args.bind),
+        foxglove_public: args.public,
+        foxglove_state_hz: args.state_hz,
+        mcap_frame_hz: args.frame_hz,
+        mcap_raw_frame_hz: 0.0,
+        mcap_tf_hz: args.tf_hz,
+        jpeg_quality: args.jpeg_quality,
+        namespace: args.namespace.clone(),
+        calib: args.calib.clone(),
+        until_task_end: args.until_task_end,
+        heartbeat: args.heartbeat,
+    };
+    record(config, &record_args)
+}
+
+/// Starts the live server of `--foxglove`, refusing an address beyond loopback unless asked.
+fn live_server(args: &RecordArgs) -> anyhow::Result<Option<LiveServer>> {
+    let Some(bind) = args.foxglove else {
+        return Ok(None);
+    };
+    if !bind.ip().is_loopback() && !args.foxglove_public {
+        return Err(anyhow!(
+            "--foxglove {bind}: not a loopback address, and the Foxglove protocol has no authentication; add --foxglove-public (rexarm foxglove: --public) to serve the cell to anyone who reaches {bind}"
+        ));
+    }
+    let hz = args.foxglove_state_hz;
+    if hz.is_nan() || hz <= 0.0 {
+        return Err(anyhow!("--foxglove-state-hz {hz}: not above 0"));
+    }
+    let server = LiveServer::start(bind, &format!("rexarm {}", args.namespace), hz)?;
+    Ok(Some(server))
 }
 
 /// Makes `dir` and proves it writable, before anything is subscribed.
@@ -184,22 +274,34 @@ pub fn record(config: &Path, args: &RecordArgs) -> Result<String, CliError> {
     if let Some(out) = &args.out {
         writable_dir(out)?;
     }
-    let mut tap = match &args.mcap {
-        Some(path) => Some(mcap_tap::Tap::start(
-            path,
+    // Before any thread starts (the writer, the live server's runtime): they inherit the mask.
+    proc_shell::keep_off_the_servo_core(&cell, "rexarm record");
+    let live = live_server(args)?;
+    let url = live.as_ref().map(LiveServer::url);
+    let mut tap = if args.mcap.is_some() || live.is_some() {
+        Some(mcap_tap::Tap::start(
+            args.mcap.as_deref(),
+            live,
             mcap_options(&cell, config, args, preset.clone()),
             &mcap_tap::FrameRates {
-                raw_hz: args.mcap_raw_frame_hz,
+                // Raw frames are for the file only.
+                raw_hz: if args.mcap.is_some() {
+                    args.mcap_raw_frame_hz
+                } else {
+                    0.0
+                },
                 jpeg_hz: args.mcap_frame_hz,
                 jpeg_quality: args.jpeg_quality,
             },
-        )?),
-        None => None,
+        )?)
+    } else {
+        None
     };
     let into: Vec<String> = [&args.out, &args.mcap]
         .into_iter()
         .flatten()
         .map(|p| p.display().to_string())
+        .chain(url)
         .collect();
     let period_ns = u64::from(cell.realtime().period_us) * 1000;
     let how = listen::Listen {
@@ -207,6 +309,7 @@ pub fn record(config: &Path, args: &RecordArgs) -> Result<String, CliError> {
         until_task_end: args.until_task_end,
         keep_rows: args.out.is_some(),
         tap: tap.as_mut(),
+        heartbeat: args.heartbeat,
     };
     let seen = listen::listen(&names, period_ns, how);
     let mcap_text = tap.map(mcap_tap::Tap::finish).transpose();

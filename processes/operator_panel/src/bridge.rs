@@ -33,7 +33,7 @@ use crate::core::telemetry::{
 use crate::encoder::RawFrame;
 use proc_shell::publish;
 
-use crate::ports::{MotionPorts, PortError, Ports};
+use crate::ports::{MotionPorts, Ports};
 use crate::tasks::{Runner, RunnerConfig};
 
 /// How long the bridge sleeps between polls.
@@ -133,15 +133,12 @@ pub fn links() -> (Links, BridgeEnds) {
     )
 }
 
-/// The bridge could not start.
+/// The bridge could not start: its node or a port (the shell's error names which).
 #[derive(Debug, thiserror::Error)]
 pub enum BridgeError {
-    /// The node.
+    /// The node or a port.
     #[error("iceoryx2: {0}")]
-    Node(#[from] proc_shell::ShellError),
-    /// A port.
-    #[error("{0}")]
-    Port(#[from] PortError),
+    Shell(#[from] proc_shell::ShellError),
 }
 
 /// A command in flight: what it waits for and who hears the answer.

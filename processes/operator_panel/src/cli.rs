@@ -31,6 +31,16 @@ pub struct Cli {
     /// the Cartesian nudges.
     #[arg(long, value_name = "FILE")]
     pub arm_calib: Option<PathBuf>,
+    /// List the fleet: the zenoh router of the cells' gateways (`tls/HOST:PORT`), whose cells
+    /// the page shows (state, task, camera) and can stop, e-stop, pause, resume or cancel.
+    #[arg(long, value_name = "ENDPOINT", requires_all = ["fleet_ca", "fleet_auth"])]
+    pub fleet_connect: Option<String>,
+    /// The CA certificate the router's TLS certificate is checked against.
+    #[arg(long, value_name = "FILE")]
+    pub fleet_ca: Option<PathBuf>,
+    /// The panel's `user:password` file for the router.
+    #[arg(long, value_name = "FILE")]
+    pub fleet_auth: Option<PathBuf>,
 }
 
 #[cfg(test)]

@@ -16,6 +16,7 @@ pub mod bridge;
 mod cli;
 pub mod core;
 pub mod encoder;
+pub mod fleet;
 pub mod ports;
 pub mod server;
 pub mod tasks;
@@ -78,30 +79,6 @@ fn calibration(cli: &Cli) -> Result<Option<Arc<Calibration>>, Failure> {
     }
 }
 
-/// Keeps the panel's threads off the servo loop's core (`[realtime] core`), when there is
-/// another core to run on.
-fn keep_off_the_servo_core(cell: &CellConfig) {
-    let rt_core = cell.realtime().core;
-    let others: Vec<usize> = rt_config::realtime::allowed_cores()
-        .into_iter()
-        .filter(|&c| c != rt_core)
-        .collect();
-    match others.first() {
-        // Threads spawned from here on inherit the mask.
-        Some(&id) if core_affinity::set_for_current(core_affinity::CoreId { id }) => {
-            tracing::info!(
-                core = id,
-                servo_core = rt_core,
-                "pinned off the servo loop's core, normal priority"
-            );
-        }
-        _ => tracing::warn!(
-            servo_core = rt_core,
-            "no other core to keep off the servo loop's"
-        ),
-    }
-}
-
 fn run_inner(cli: &Cli) -> Result<(), Failure> {
     let cell = CellConfig::load(&cli.config).map_err(Failure::input)?;
     let names = ServiceNames::new(&cli.namespace).map_err(Failure::input)?;
@@ -120,7 +97,7 @@ fn run_inner(cli: &Cli) -> Result<(), Failure> {
         }
         None => cell.arm().clone(),
     };
-    keep_off_the_servo_core(&cell);
+    proc_shell::keep_off_the_servo_core(&cell, "operator_panel");
     let listener = TcpListener::bind(addr)
         .map_err(|e| Failure::runtime(format!("cannot listen on {addr}: {e}")))?;
     let local = listener.local_addr().map_err(Failure::runtime)?;
@@ -147,6 +124,7 @@ fn run_inner(cli: &Cli) -> Result<(), Failure> {
         stack_site_mm: [task.stack_x_mm, task.stack_y_mm],
         stack_site_px,
         calibration: calibration.as_ref().map(|c| c.describe()),
+        fleet: cli.fleet_connect.clone(),
     };
     let model = MotionModel::new(arm, *cell.speed_limits(), cell.plan_options());
     let bridge_cfg = bridge::BridgeConfig {
@@ -197,12 +175,24 @@ fn run_inner(cli: &Cli) -> Result<(), Failure> {
         .spawn(move || encoder::run(frames_rx, jpegs_tx, quality))
         .map_err(Failure::runtime)?;
 
+    let fleet = match (&cli.fleet_connect, &cli.fleet_ca, &cli.fleet_auth) {
+        (Some(connect), Some(ca), Some(auth)) => Some(
+            fleet::start(&fleet::FleetConfig {
+                connect: connect.clone(),
+                ca: ca.clone(),
+                auth: auth.clone(),
+            })
+            .map_err(Failure::input)?,
+        ),
+        _ => None,
+    };
     let state = Arc::new(server::AppState {
         links,
         jpegs: jpegs_rx,
         access: access.clone(),
         calibration,
         info,
+        fleet,
     });
     let runtime = tokio::runtime::Builder::new_current_thread()
         .enable_all()

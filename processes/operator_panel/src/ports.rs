@@ -12,74 +12,15 @@ use core::fmt::Debug;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
-use shared_types::services::{self, Qos, ServiceNames};
+use proc_shell::ports::{publisher, subscriber};
+use shared_types::services::{self, ServiceNames};
 use shared_types::{
     ArmCommandV2, ArmStateV1, ArmStatusV2, BlockDetectionsV1, CameraFrameV1, GripperActionV2,
     ProcessKind, TaskCommandV1, TaskStatusV2, TrajectoryV2,
 };
 
-/// A port could not be opened.
-#[derive(Debug, Clone, thiserror::Error)]
-#[error("{what} on `{service}`: {reason}")]
-pub struct PortError {
-    /// Service, publisher or subscriber.
-    pub what: &'static str,
-    /// The service's full name.
-    pub service: String,
-    /// iceoryx2's reason.
-    pub reason: String,
-}
-
-type Factory<T> =
-    iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, T, ()>;
-
-fn service<T: ZeroCopySend + Debug + 'static>(
-    node: &Node<ipc::Service>,
-    name: &ServiceName,
-    qos: Qos,
-) -> Result<Factory<T>, PortError> {
-    qos.apply(node.service_builder(name).publish_subscribe::<T>())
-        .open_or_create()
-        .map_err(|e| PortError {
-            what: "service",
-            service: name.to_string(),
-            reason: format!("{e:?}"),
-        })
-}
-
-fn subscriber<T: ZeroCopySend + Debug + 'static>(
-    node: &Node<ipc::Service>,
-    name: &ServiceName,
-    qos: Qos,
-    keep_all: bool,
-) -> Result<Subscriber<ipc::Service, T, ()>, PortError> {
-    let s = service::<T>(node, name, qos)?;
-    let b = if keep_all {
-        qos.apply_keep_all_subscriber(s.subscriber_builder())
-    } else {
-        qos.apply_subscriber(s.subscriber_builder())
-    };
-    b.create().map_err(|e| PortError {
-        what: "subscriber",
-        service: name.to_string(),
-        reason: format!("{e:?}"),
-    })
-}
-
-fn publisher<T: ZeroCopySend + Debug + 'static>(
-    node: &Node<ipc::Service>,
-    name: &ServiceName,
-    qos: Qos,
-) -> Result<Publisher<ipc::Service, T, ()>, PortError> {
-    let s = service::<T>(node, name, qos)?;
-    qos.apply_publisher(s.publisher_builder())
-        .create()
-        .map_err(|e| PortError {
-            what: "publisher",
-            service: name.to_string(),
-            reason: format!("{e:?}"),
-        })
-}
+/// A port could not be opened: the shell's error, naming the port and the service.
+pub type PortError = proc_shell::ShellError;
 
 /// The ports the panel always has.
 pub struct Ports {
@@ -147,13 +88,7 @@ impl Ports {
             command: publisher(node, names.arm_command(), services::ARM_COMMAND_QOS)?,
             task_command: publisher(node, names.task_command(), services::TASK_COMMAND_QOS)?,
             // The panel is an operator's tool like the CLI; the supervisor matches beats by pid.
-            heartbeat: proc_shell::Heartbeat::open(node, names, ProcessKind::Cli).map_err(|e| {
-                PortError {
-                    what: "heartbeat",
-                    service: names.heartbeat().to_string(),
-                    reason: e.to_string(),
-                }
-            })?,
+            heartbeat: proc_shell::Heartbeat::open(node, names, ProcessKind::Cli)?,
         })
     }
 }

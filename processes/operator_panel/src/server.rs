@@ -27,6 +27,7 @@ use crate::core::auth::{Access, bearer, check_origin, query_token};
 use crate::core::command::{self, RequestError};
 use crate::core::image::{View, pixel_info};
 use crate::encoder::Jpegs;
+use crate::fleet::FleetLinks;
 
 /// The page.
 const INDEX_HTML: &str = include_str!("web/index.html");
@@ -63,6 +64,8 @@ pub struct Info {
     pub stack_site_px: Option<[f64; 2]>,
     /// The calibration, described.
     pub calibration: Option<String>,
+    /// The fleet's router, when the panel lists the fleet (`--fleet-connect`).
+    pub fleet: Option<String>,
 }
 
 /// The server's state.
@@ -78,6 +81,8 @@ pub struct AppState {
     pub calibration: Option<Arc<Calibration>>,
     /// For the page.
     pub info: Info,
+    /// The fleet, when the panel lists it.
+    pub fleet: Option<FleetLinks>,
 }
 
 /// The routes.
@@ -99,6 +104,9 @@ pub fn router(state: Arc<AppState>) -> Router {
         .route("/api/telemetry", get(telemetry))
         .route("/api/events", get(events))
         .route("/api/pixel", get(pixel))
+        .route("/api/fleet", get(fleet_view))
+        .route("/api/fleet/{cell}/{*command}", post(fleet_command))
+        .route("/fleet/{cell}/snapshot.jpg", get(fleet_snapshot))
         .route("/api/{name}", post(command))
         .route("/video/{name}", get(video))
         .route("/snapshot.jpg", get(snapshot))
@@ -455,5 +463,100 @@ async fn command(
         Ok(Ok(message)) => axum::Json(Done { ok: true, message }).into_response(),
         Ok(Err(e)) => failure(status_of(&e), &e.to_string()),
         Err(_) => failure(StatusCode::SERVICE_UNAVAILABLE, "the panel is stopping"),
+    }
+}
+
+fn fleet_of(s: &AppState) -> Result<&FleetLinks, Response> {
+    s.fleet.as_ref().ok_or_else(|| {
+        failure(
+            StatusCode::NOT_FOUND,
+            "no fleet: start the panel with --fleet-connect (and --fleet-ca, --fleet-auth)",
+        )
+    })
+}
+
+/// `GET /api/fleet`: every cell on the router, its mode, faults, task and joints.
+async fn fleet_view(State(s): State<Arc<AppState>>, headers: HeaderMap, uri: Uri) -> Response {
+    if let Err(r) = authorize(&s, &headers, &uri) {
+        return r;
+    }
+    match fleet_of(&s) {
+        Ok(f) => {
+            let json = f.view.borrow().clone();
+            (
+                [(header::CONTENT_TYPE, "application/json")],
+                json.to_string(),
+            )
+                .into_response()
+        }
+        Err(r) => r,
+    }
+}
+
+/// `GET /fleet/CELL/snapshot.jpg`: the cell's newest camera JPEG from its gateway.
+async fn fleet_snapshot(
+    State(s): State<Arc<AppState>>,
+    Path(cell): Path<String>,
+    headers: HeaderMap,
+    uri: Uri,
+) -> Response {
+    if let Err(r) = authorize(&s, &headers, &uri) {
+        return r;
+    }
+    let f = match fleet_of(&s) {
+        Ok(f) => f,
+        Err(r) => return r,
+    };
+    let jpeg = f.jpegs.borrow().get(&cell).cloned();
+    match jpeg {
+        Some(bytes) => (
+            [
+                (header::CONTENT_TYPE, "image/jpeg"),
+                (header::CACHE_CONTROL, "no-store"),
+            ],
+            bytes,
+        )
+            .into_response(),
+        None => failure(
+            StatusCode::NOT_FOUND,
+            &format!("cell {cell:?}: no camera image from its gateway yet"),
+        ),
+    }
+}
+
+/// `POST /api/fleet/CELL/COMMAND` (`stop`, `estop`, `task/pause`, `task/resume`,
+/// `task/cancel`): a query to the cell's gateway; its reply as the answer (200 done, 409
+/// refused by the cell, 504 no answer).
+async fn fleet_command(
+    State(s): State<Arc<AppState>>,
+    Path((cell, command)): Path<(String, String)>,
+    headers: HeaderMap,
+    uri: Uri,
+) -> Response {
+    if let Err(r) = authorize_as(&s, &headers, &uri, true) {
+        return r;
+    }
+    let f = match fleet_of(&s) {
+        Ok(f) => f,
+        Err(r) => return r,
+    };
+    let answer = match f.request(&cell, &command) {
+        Ok(a) => a,
+        Err(e) => return failure(StatusCode::UNPROCESSABLE_ENTITY, &e),
+    };
+    match answer.await {
+        Ok(Ok(reply)) => {
+            let status = if reply["ok"] == true {
+                StatusCode::OK
+            } else {
+                StatusCode::CONFLICT
+            };
+            (status, axum::Json(reply)).into_response()
+        }
+        Ok(Err(why)) => failure(StatusCode::GATEWAY_TIMEOUT, &why),
+        Err(_) => failure(
+            StatusCode::SERVICE_UNAVAILABLE,
+            "the fleet link has stopped",
+        ),
     }
 }

@@ -8,9 +8,11 @@
 //! - [`teach`]: the teach-and-repeat table.
 //! - [`telemetry`]: the samples shaped for the browser, a rate limiter, the loop's lateness.
 //! - [`image`]: the camera's bytes for the encoder, and what the mouse points at.
+//! - [`fleet`]: the cells on the fleet's router, as the page lists them.
 
 pub mod auth;
 pub mod command;
+pub mod fleet;
 pub mod image;
 pub mod motion;
 pub mod ops;

@@ -199,20 +199,7 @@ pub fn judge(
     status: Option<&TaskStatusV2>,
     now_ns: u64,
 ) -> TaskVerdict {
-    let step = status
-        .filter(|s| s.stamp_ns >= sent_ns)
-        .and_then(|s| s.step().ok());
-    let shown = match (command, step) {
-        (TaskCommandKind::Pause, Some(TaskStep::Paused)) => Some("paused: the arm holds"),
-        (TaskCommandKind::Resume, Some(s)) if s != TaskStep::Paused => {
-            Some("resumed: the planner looks again before it moves")
-        }
-        (TaskCommandKind::Cancel, Some(TaskStep::Cancelled)) => {
-            Some("cancelled: the arm stopped, the lease given back")
-        }
-        _ => None,
-    };
-    match shown {
+    match cell_gateway::core::command::task_shown(command, sent_ns, status) {
         Some(m) => TaskVerdict::Done(m.to_owned()),
         None if now_ns.saturating_sub(sent_ns) > TASK_ANSWER_TIMEOUT_NS => {
             TaskVerdict::Failed(format!(

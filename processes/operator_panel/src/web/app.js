@@ -283,6 +283,48 @@ function connect() {
   es.onerror = () => { $("link").textContent = "events: down (commands still work)"; $("link").className = "down"; };
 }
 
+// The fleet (panel started with --fleet-connect): every cell on the router, one of them open.
+let fleetOpen = null;
+async function fleetPost(command) {
+  if (!fleetOpen) return;
+  await post("fleet/" + encodeURIComponent(fleetOpen) + "/" + command);
+}
+$("fleet-stop").onclick = () => fleetPost("stop");
+$("fleet-estop").onclick = () => fleetPost("estop");
+$("fleet-pause").onclick = () => fleetPost("task/pause");
+$("fleet-resume").onclick = () => fleetPost("task/resume");
+$("fleet-cancel").onclick = () => fleetPost("task/cancel");
+function renderFleet(v) {
+  $("fleet-router").textContent = v.router + (v.connected ? " (connected)" : " (not connected)");
+  const body = $("fleet-cells").tBodies[0];
+  body.replaceChildren();
+  for (const c of v.cells) {
+    const tr = body.insertRow();
+    tr.dataset.cell = c.cell;
+    const cells = [c.cell, c.alive ? "alive" : "gone", c.mode ?? "-", c.faults ?? "-", c.task ?? "-",
+      c.step ?? "-", c.blocks_placed ?? "-", c.age_ms == null ? "-" : (c.age_ms / 1000).toFixed(1) + " s ago"];
+    for (const text of cells) tr.insertCell().textContent = text;
+    if (!c.fresh) tr.className = "stale";
+    const b = document.createElement("button");
+    b.textContent = "open";
+    b.onclick = () => { fleetOpen = c.cell; $("fleet-open").hidden = false; $("fleet-name").textContent = c.cell; };
+    tr.insertCell().append(b);
+    if (c.cell === fleetOpen) {
+      const joints = c.joints_deg ? c.joints_deg.map((d) => d.toFixed(1)).join(", ") : "-";
+      $("fleet-detail").textContent = `joints ${joints} deg · lease ${c.lease_holder ?? "nobody"} · blocks seen ${c.blocks_seen ?? "-"} · ${c.message ?? ""}`;
+      if (c.jpegs) $("fleet-img").src = withToken(`/fleet/${encodeURIComponent(c.cell)}/snapshot.jpg?n=${c.jpegs}`);
+    }
+  }
+  $("fleet").dataset.cells = v.cells.map((c) => c.cell).join(",");
+}
+async function pollFleet() {
+  try {
+    const r = await fetch(withToken("/api/fleet"));
+    if (r.ok) renderFleet(await r.json());
+  } catch (e) { /* the next poll tries again */ }
+  setTimeout(pollFleet, 1000);
+}
+
 async function start() {
   let r = await fetch(withToken("/api/info"));
   if (r.status === 401) {
@@ -296,6 +338,7 @@ async function start() {
   $("rgb").src = withToken("/video/rgb.mjpg");
   $("depth").src = withToken("/video/depth.mjpg");
   connect();
+  if (info.fleet) { $("fleet").hidden = false; pollFleet(); }
   log("panel ready: " + (info.calibration ? "calibration " + info.calibration : "no calibration (no world coordinates)"));
 }
 start();

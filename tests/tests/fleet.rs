@@ -41,7 +41,9 @@ use shared_types::services::{self, ServiceNames};
 use shared_types::{
     ArmCommandV2, ArmMode, ArmStateV1, ArmStatusV2, Commander, JOINT_COUNT, KnotV1, TrajectoryV2,
 };
-use support::{Pki, client, free_port, make_pki, ops, p, start_router};
+use support::{
+    Pki, Sub, client, free_port, keys_within, make_pki, ops, p, panel, replies_within, start_router,
+};
 use system_tests::{Proc, SupervisedSet, full_set_lock, keep_all_subscriber, test_cell_file};
 use zenoh::{Session, Wait};
 
@@ -354,6 +356,62 @@ fn the_router_refuses_clients_without_the_right_credentials() {
 }
 
 #[test]
+fn a_cell_s_credentials_speak_only_for_that_cell() {
+    let pki = make_pki();
+    let endpoint = format!("tls/127.0.0.1:{}", free_port());
+    let mut router = start_router(&pki, &endpoint, "router.log");
+    let ops = ops(&endpoint, &pki);
+    // A second operator session watches (a session's own puts reach its own subscribers
+    // without the router).
+    let watcher = support::ops(&endpoint, &pki);
+    let b = client(&endpoint, &pki.ca, Some(("cell-b", "pass-of-b"))).unwrap();
+    let sub = watcher.declare_subscriber("rexarm/**").wait().unwrap();
+    // B's queryables: its own commands, and a forged one on A's.
+    let _own = b
+        .declare_queryable("rexarm/B/cmd/**")
+        .callback(|q| {
+            let _ = q.reply(q.key_expr().clone(), "from B").wait();
+        })
+        .wait()
+        .unwrap();
+    let _forged = b
+        .declare_queryable("rexarm/A/cmd/**")
+        .callback(|q| {
+            let _ = q.reply(q.key_expr().clone(), "forged by B").wait();
+        })
+        .wait()
+        .unwrap();
+    std::thread::sleep(Duration::from_millis(500));
+    for _ in 0..5 {
+        b.put("rexarm/B/arm/state", "{}").wait().unwrap();
+        b.put("rexarm/A/arm/state", "{\"forged\":true}")
+            .wait()
+            .unwrap();
+        ops.put("rexarm/A/arm/status", "{\"forged\":true}")
+            .wait()
+            .unwrap();
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let keys = keys_within(&sub, Duration::from_millis(800));
+    assert!(
+        keys.iter().any(|k| k == "rexarm/B/arm/state"),
+        "B's own state never arrived: {keys:?}"
+    );
+    assert!(
+        keys.iter().all(|k| k.starts_with("rexarm/B/")),
+        "the router let a forged key through: {keys:?}"
+    );
+    let own = replies_within(&ops, "rexarm/B/cmd/stop", Duration::from_secs(2));
+    assert_eq!(own, ["from B"]);
+    let forged = replies_within(&ops, "rexarm/A/cmd/stop", Duration::from_secs(2));
+    assert!(forged.is_empty(), "B answered A's stop: {forged:?}");
+    b.close().wait().unwrap();
+    ops.close().wait().unwrap();
+    watcher.close().wait().unwrap();
+    router.stop();
+}
+
+#[test]
 fn two_cells_on_the_fleet_survive_the_router() {
     let _lock = full_set_lock();
     let pki = make_pki();
@@ -381,12 +439,11 @@ fn two_cells_on_the_fleet_survive_the_router() {
                 .contains("unknown command"),
         "{r:?}"
     );
+    // A wildcard cell never reaches a gateway: the router's access control delivers a query
+    // to a cell only within its own `rexarm/<cell>/cmd/**` (a router without roles would
+    // deliver it, and each gateway would refuse it: `Keys::command_of`).
     let r = ask(&session, "rexarm/*/cmd/stop", &mut a, &mut b);
-    assert_eq!(r.len(), 2, "both gateways refuse a wildcard cell: {r:?}");
-    assert!(
-        r.iter()
-            .all(|(ok, v)| !ok && v["message"].as_str().unwrap().contains("name the cell"))
-    );
+    assert!(r.is_empty(), "a wildcard stop reached a gateway: {r:?}");
     let r = ask(&session, "rexarm/B/cmd/task/pause", &mut a, &mut b);
     assert!(
         !r[0].0 && r[0].1["message"].as_str().unwrap().contains("no task"),
@@ -529,8 +586,6 @@ fn until_task(
     }
 }
 
-type Sub = zenoh::pubsub::Subscriber<zenoh::handlers::FifoChannelHandler<zenoh::sample::Sample>>;
-
 /// One query, its one reply.
 fn ask_one(session: &Session, key: &str) -> (bool, Value) {
     let replies = session
@@ -549,24 +604,6 @@ fn ask_one(session: &Session, key: &str) -> (bool, Value) {
             serde_json::from_slice(&e.payload().to_bytes()).unwrap(),
         ),
     }
-}
-
-/// One HTTP request to the operator panel at `addr`: (status, JSON body).
-fn panel(addr: &str, method: &str, path: &str) -> (u16, Value) {
-    use std::io::{Read, Write};
-    let mut s = std::net::TcpStream::connect(addr).unwrap();
-    s.set_read_timeout(Some(Duration::from_secs(15))).unwrap();
-    write!(
-        s,
-        "{method} {path} HTTP/1.1\r\nHost: {addr}\r\nContent-Length: 0\r\nConnection: close\r\n\r\n"
-    )
-    .unwrap();
-    let mut raw = Vec::new();
-    s.read_to_end(&mut raw).unwrap();
-    let text = String::from_utf8_lossy(&raw);
-    let (head, body) = text.split_once("\r\n\r\n").unwrap();
-    let status = head.split(' ').nth(1).unwrap().parse().unwrap();
-    (status, serde_json::from_str(body).unwrap_or(Value::Null))
 }
 
 /// The panel's `/api/fleet` until `test` passes on it.
@@ -594,7 +631,7 @@ fn the_supervisor_starts_the_gateway_and_task_commands_reach_the_planner() {
     let mut router = start_router(&pki, &endpoint, "router.log");
     let dir = tempfile::tempdir().unwrap();
     let names = ServiceNames::isolated("fleet-set").unwrap();
-    let auth = pki.dir.path().join("a.txt");
+    let auth = pki.dir.path().join("s.txt");
     // The set's own operator panel lists the fleet through the same router.
     let panel_fleet = format!(
         "operator_panel=--fleet-connect {endpoint} --fleet-ca {} --fleet-auth {}",
@@ -694,7 +731,7 @@ fn measure_one_cell_over_zenoh() {
     let pki = make_pki();
     let endpoint = format!("tls/127.0.0.1:{}", free_port());
     let mut router = start_router(&pki, &endpoint, "router.log");
-    let mut m = start_cell("M", "a.txt", &endpoint, &pki, true);
+    let mut m = start_cell("M", "m.txt", &endpoint, &pki, true);
     let dir = tempfile::tempdir().unwrap();
     let namespace = m.namespace.clone();
     let mut camera = Proc::spawn(

@@ -73,6 +73,10 @@ pub struct RouterCli {
     /// The users admitted: `user:password` lines.
     #[arg(long, value_name = "FILE")]
     pub users: PathBuf,
+    /// Who may do what (`cell USER CELL-ID`, `operator USER` lines): zenoh's access control,
+    /// deny by default. Without it every admitted user may publish and query any key.
+    #[arg(long, value_name = "FILE")]
+    pub roles: Option<PathBuf>,
 }
 
 #[cfg(test)]

@@ -96,8 +96,36 @@ fn gateway_inner(cli: &GatewayCli) -> Result<(), Failure> {
 
 fn router_inner(cli: &RouterCli) -> Result<(), Failure> {
     let users = core::auth::read(&cli.users).map_err(Failure::input)?;
-    let config =
-        zconf::router(&cli.listen, &cli.cert, &cli.key, &cli.users).map_err(Failure::input)?;
+    let roles = match &cli.roles {
+        Some(path) => {
+            let roles = core::acl::read(path).map_err(Failure::input)?;
+            // A role for a user the router does not admit is a typo that would lock a cell out.
+            for role in &roles {
+                let (core::acl::Role::Cell { user, .. } | core::acl::Role::Operator { user }) =
+                    role;
+                if !users.iter().any(|u| &u.user == user) {
+                    return Err(Failure::input(format!(
+                        "roles file {}: user {user} is not in the users file {}",
+                        path.display(),
+                        cli.users.display()
+                    )));
+                }
+            }
+            Some(roles)
+        }
+        None => {
+            tracing::warn!("no --roles: every admitted user may publish and query any key");
+            None
+        }
+    };
+    let config = zconf::router(
+        &cli.listen,
+        &cli.cert,
+        &cli.key,
+        &cli.users,
+        roles.as_deref(),
+    )
+    .map_err(Failure::input)?;
     let session = zenoh::open(config)
         .wait()
         .map_err(|e| Failure::runtime(format!("router on {}: {e}", cli.listen)))?;
@@ -107,10 +135,14 @@ fn router_inner(cli: &RouterCli) -> Result<(), Failure> {
     }
     tracing::info!(
         zid = %session.zid(),
-        "ready: cell_router listening on {} (TLS, {} user{} admitted)",
+        "ready: cell_router listening on {} (TLS, {} user{} admitted, {})",
         cli.listen,
         users.len(),
-        if users.len() == 1 { "" } else { "s" }
+        if users.len() == 1 { "" } else { "s" },
+        roles.as_ref().map_or_else(
+            || "no access control".to_owned(),
+            |r| format!("access control: {} roles, deny by default", r.len())
+        )
     );
     while !terminate.load(std::sync::atomic::Ordering::Relaxed) {
         std::thread::sleep(std::time::Duration::from_millis(50));

@@ -8,6 +8,7 @@ use std::path::{Path, PathBuf};
 use serde_json::{Value, json};
 use zenoh::Config;
 
+use crate::core::acl::{self, Role};
 use crate::core::auth::Credentials;
 
 /// The gateway's and the router's default endpoint: loopback.
@@ -149,7 +150,13 @@ pub fn client(
 /// # Errors
 ///
 /// [`ZconfError`] naming the endpoint, the file or the key.
-pub fn router(listen: &str, cert: &Path, key: &Path, users: &Path) -> Result<Config, ZconfError> {
+pub fn router(
+    listen: &str,
+    cert: &Path,
+    key: &Path,
+    users: &Path,
+    roles: Option<&[Role]>,
+) -> Result<Config, ZconfError> {
     let mut c = Config::default();
     common(&mut c, "router")?;
     set(&mut c, "listen/endpoints", json!([endpoint(listen)?]))?;
@@ -169,6 +176,9 @@ pub fn router(listen: &str, cert: &Path, key: &Path, users: &Path) -> Result<Con
         "transport/auth/usrpwd/dictionary_file",
         json!(file("users file", users)?),
     )?;
+    if let Some(roles) = roles {
+        set(&mut c, "access_control", acl::access_control(roles))?;
+    }
     Ok(c)
 }
 
@@ -196,7 +206,10 @@ mod tests {
         )
         .unwrap_err();
         assert!(e.to_string().contains("/nonexistent.pem"), "{e}");
-        assert!(router("tls/127.0.0.1:0", &ca, &ca, &ca).is_ok());
+        assert!(router("tls/127.0.0.1:0", &ca, &ca, &ca, None).is_ok());
+        let roles = acl::parse("cell u A\noperator o\n", Path::new("r")).unwrap();
+        let c = router("tls/127.0.0.1:0", &ca, &ca, &ca, Some(&roles)).unwrap();
+        assert!(format!("{c:?}").contains("rexarm/A/**"));
         let _ = std::fs::remove_file(&ca);
     }
 }

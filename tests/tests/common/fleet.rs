@@ -7,7 +7,7 @@
 use std::net::TcpListener;
 use std::path::{Path, PathBuf};
 use std::process::Command;
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 use serde_json::{Value, json};
 use system_tests::Proc;
@@ -15,8 +15,8 @@ use zenoh::{Session, Wait};
 
 /// The throwaway PKI and the credentials files.
 pub struct Pki {
-    /// Where it all is (`a.txt`, `b.txt`: the gateways' credentials; `ops.txt`: the operator
-    /// panel's).
+    /// Where it all is (`a.txt`, `b.txt`, `s.txt`, `m.txt`: the gateways' credentials of cells
+    /// A, B, S and M; `ops.txt`: the operator panel's; `roles.txt`: the router's roles).
     pub dir: tempfile::TempDir,
     /// The CA that signed the router's certificate.
     pub ca: PathBuf,
@@ -26,7 +26,7 @@ pub struct Pki {
     pub cert: PathBuf,
     /// Its key.
     pub key: PathBuf,
-    /// The router's users: `cell-a`, `cell-b`, `ops`.
+    /// The router's users: `cell-a`, `cell-b`, `cell-s`, `cell-m`, `ops`.
     pub users: PathBuf,
 }
 
@@ -119,9 +119,17 @@ pub fn make_pki() -> Pki {
     std::fs::write(d.join("a.txt"), "cell-a:pass-of-a\n").unwrap();
     std::fs::write(d.join("b.txt"), "cell-b:pass-of-b\n").unwrap();
     std::fs::write(d.join("ops.txt"), "ops:pass-of-ops\n").unwrap();
+    std::fs::write(d.join("s.txt"), "cell-s:pass-of-s\n").unwrap();
+    std::fs::write(d.join("m.txt"), "cell-m:pass-of-m\n").unwrap();
     std::fs::write(
         d.join("users.txt"),
-        "cell-a:pass-of-a\ncell-b:pass-of-b\nops:pass-of-ops\n",
+        "cell-a:pass-of-a\ncell-b:pass-of-b\ncell-s:pass-of-s\ncell-m:pass-of-m\nops:pass-of-ops\n",
+    )
+    .unwrap();
+    // zenoh's access control on the router: each cell user speaks only as its cell.
+    std::fs::write(
+        d.join("roles.txt"),
+        "cell cell-a A\ncell cell-b B\ncell cell-s S\ncell cell-m M\noperator ops\n",
     )
     .unwrap();
     Pki {
@@ -158,6 +166,8 @@ pub fn start_router(pki: &Pki, endpoint: &str, log: &str) -> Proc {
             p(&pki.key),
             "--users",
             p(&pki.users),
+            "--roles",
+            p(&pki.dir.path().join("roles.txt")),
         ],
         pki.dir.path().join(log),
     );
@@ -188,4 +198,50 @@ pub fn client(
 
 pub fn ops(endpoint: &str, pki: &Pki) -> Session {
     client(endpoint, &pki.ca, Some(("ops", "pass-of-ops"))).unwrap()
+}
+
+/// A zenoh subscriber with its FIFO.
+pub type Sub =
+    zenoh::pubsub::Subscriber<zenoh::handlers::FifoChannelHandler<zenoh::sample::Sample>>;
+
+/// What `sub` receives within `d`: the keys.
+pub fn keys_within(sub: &Sub, d: Duration) -> Vec<String> {
+    let start = Instant::now();
+    let mut keys = Vec::new();
+    while start.elapsed() < d {
+        if let Ok(Some(s)) = sub.recv_timeout(Duration::from_millis(20)) {
+            keys.push(s.key_expr().as_str().to_owned());
+        }
+    }
+    keys
+}
+
+/// The payloads of the replies to `key` within `d`.
+pub fn replies_within(session: &Session, key: &str, d: Duration) -> Vec<String> {
+    let replies = session.get(key).timeout(d).wait().unwrap();
+    let mut out = Vec::new();
+    while let Ok(r) = replies.recv() {
+        if let Ok(s) = r.result() {
+            out.push(String::from_utf8_lossy(&s.payload().to_bytes()).into_owned());
+        }
+    }
+    out
+}
+
+/// One HTTP request to the operator panel at `addr`: (status, JSON body).
+pub fn panel(addr: &str, method: &str, path: &str) -> (u16, Value) {
+    use std::io::{Read, Write};
+    let mut s = std::net::TcpStream::connect(addr).unwrap();
+    s.set_read_timeout(Some(Duration::from_secs(15))).unwrap();
+    write!(
+        s,
+        "{method} {path} HTTP/1.1\r\nHost: {addr}\r\nContent-Length: 0\r\nConnection: close\r\n\r\n"
+    )
+    .unwrap();
+    let mut raw = Vec::new();
+    s.read_to_end(&mut raw).unwrap();
+    let text = String::from_utf8_lossy(&raw);
+    let (head, body) = text.split_once("\r\n\r\n").unwrap();
+    let status = head.split(' ').nth(1).unwrap().parse().unwrap();
+    (status, serde_json::from_str(body).unwrap_or(Value::Null))
 }

@@ -175,6 +175,8 @@ mod tests {
         assert_eq!(k.command_of("rexarm/AB/cmd/stop"), None);
         assert_eq!(k.command_of("rexarm/A/cmd/"), None);
         assert_eq!(k.command_of("rexarm/A/cmd/*"), None);
+        // A wildcard cell (which a router without --roles delivers to every gateway).
+        assert_eq!(k.command_of("rexarm/*/cmd/stop"), None);
         assert_eq!(k.command_key("estop"), "rexarm/A/cmd/estop");
     }
 }

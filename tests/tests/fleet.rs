@@ -625,7 +625,8 @@ fn until_fleet(addr: &str, set: &mut SupervisedSet, test: impl Fn(&Value) -> boo
 }
 
 #[test]
-fn the_supervisor_starts_the_gateway_and_task_commands_reach_the_planner() {
+fn the_supervisor_starts_the_gateway_and_task_commands_reach_the_planner_through_a_router_restart()
+{
     let pki = make_pki();
     let endpoint = format!("tls/127.0.0.1:{}", free_port());
     let mut router = start_router(&pki, &endpoint, "router.log");
@@ -690,6 +691,29 @@ fn the_supervisor_starts_the_gateway_and_task_commands_reach_the_planner() {
             })
     });
     assert_eq!(fleet["cells"].as_array().unwrap().len(), 1, "{fleet}");
+    // The router killed mid-task: the planner carries on (a block placed with no router), the
+    // panel shows the router lost; back on the same port, the gateway and the panel reconnect.
+    let placed = set.count_child_lines("task_planner", " placed: layer");
+    router.signal(libc::SIGKILL);
+    router.stop();
+    drop(sub);
+    drop(session);
+    until_fleet(&addr, &mut set, |v| v["connected"] == false);
+    set.wait_for_child_lines(
+        "task_planner",
+        " placed: layer",
+        placed + 1,
+        Duration::from_secs(90),
+    );
+    let mut router = start_router(&pki, &endpoint, "router2.log");
+    let session = ops(&endpoint, &pki);
+    let sub = session
+        .declare_subscriber("rexarm/S/task/status")
+        .wait()
+        .unwrap();
+    until_fleet(&addr, &mut set, |v| {
+        v["connected"] == true && v["cells"][0]["alive"] == true && v["cells"][0]["fresh"] == true
+    });
     let (status, v) = panel(&addr, "POST", "/api/fleet/S/dance");
     assert_eq!(status, 422, "{v}");
     let (status, v) = panel(&addr, "POST", "/api/fleet/S/task/pause");

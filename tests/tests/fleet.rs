@@ -649,6 +649,8 @@ fn the_supervisor_starts_the_gateway_and_task_commands_reach_the_planner_through
             "1",
             "--panel-listen",
             "127.0.0.1:0",
+            "--foxglove",
+            "127.0.0.1:0",
             "--extra",
             &panel_fleet,
             "--gateway",
@@ -691,6 +693,40 @@ fn the_supervisor_starts_the_gateway_and_task_commands_reach_the_planner_through
             })
     });
     assert_eq!(fleet["cells"].as_array().unwrap().len(), 1, "{fleet}");
+    // The set's live Foxglove server: a client (`rexarm watch`) gets the arm, the camera and
+    // the detections.
+    set.wait_for_child_lines("foxglove", "ready:", 1, Duration::from_secs(30));
+    let flog = set.child_log("foxglove");
+    let url = flog[flog.find("ws://").unwrap()..]
+        .split_whitespace()
+        .next()
+        .unwrap()
+        .to_owned();
+    let out = system_tests::run("rexarm", &["watch", &url, "--seconds", "2", "--json"]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let watched = system_tests::json(&out);
+    for topic in [
+        "/arm/state",
+        "/tf",
+        "/camera/rgb",
+        "/vision/blocks",
+        "/task/status",
+    ] {
+        let c = watched["channels"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|c| c["topic"] == topic)
+            .unwrap_or_else(|| panic!("{topic} not advertised: {watched}"));
+        assert!(
+            c["messages"].as_u64().unwrap() > 0,
+            "nothing on {topic}: {watched}"
+        );
+    }
     // The router killed mid-task: the planner carries on (a block placed with no router), the
     // panel shows the router lost; back on the same port, the gateway and the panel reconnect.
     let placed = set.count_child_lines("task_planner", " placed: layer");

@@ -21,6 +21,7 @@ pub mod fiducials;
 pub mod fit;
 pub mod frame;
 pub mod intrinsic;
+pub mod jpeg;
 pub mod labels;
 pub mod overlay;
 pub mod parallax;

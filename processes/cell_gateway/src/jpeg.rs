@@ -3,8 +3,6 @@
 
 use std::sync::mpsc::{Receiver, Sender};
 
-use opencv::core::{Mat, MatTraitConst, Vector};
-use opencv::imgcodecs;
 use shared_types::FRAME_HEIGHT;
 
 /// A frame copied out of shared memory for the encoder.
@@ -37,56 +35,28 @@ pub struct Jpeg {
     pub bytes: Vec<u8>,
 }
 
-/// Encoding failed.
-#[derive(Debug, thiserror::Error)]
-#[error("{what}: {reason}")]
-pub struct EncodeError {
-    what: &'static str,
-    reason: String,
-}
+/// Encoding failed, naming the OpenCV call.
+pub type EncodeError = vision::jpeg::JpegError;
 
-fn cv<T>(what: &'static str, r: opencv::Result<T>) -> Result<T, EncodeError> {
-    r.map_err(|e| EncodeError {
-        what,
-        reason: e.message,
-    })
-}
-
-/// Swaps R and B in place: OpenCV encodes BGR.
-pub fn rgb_to_bgr(pixels: &mut [u8]) {
-    for px in pixels.chunks_exact_mut(3) {
-        px.swap(0, 2);
-    }
-}
-
-/// Encodes `frame` (its `rgb` turned to BGR in place) at `quality`.
+/// Encodes `frame` at `quality` (through `scratch`, the BGR copy OpenCV wants).
 ///
 /// # Errors
 ///
 /// [`EncodeError`] naming the OpenCV call.
-pub fn encode(frame: &mut RawFrame, quality: i32) -> Result<Vec<u8>, EncodeError> {
-    rgb_to_bgr(&mut frame.rgb);
+pub fn encode(
+    frame: &RawFrame,
+    quality: i32,
+    scratch: &mut Vec<u8>,
+) -> Result<Vec<u8>, EncodeError> {
     let rows = i32::try_from(frame.height_px).unwrap_or(FRAME_HEIGHT as i32);
-    let flat = cv("Mat::from_slice", Mat::from_slice(&frame.rgb))?;
-    let bgr = cv("Mat::reshape", flat.reshape(3, rows))?;
-    let mut out = Vector::<u8>::new();
-    let params = Vector::<i32>::from_slice(&[imgcodecs::IMWRITE_JPEG_QUALITY, quality]);
-    if !cv(
-        "imencode",
-        imgcodecs::imencode(".jpg", &bgr, &mut out, &params),
-    )? {
-        return Err(EncodeError {
-            what: "imencode",
-            reason: "OpenCV could not encode the image".into(),
-        });
-    }
-    Ok(Vec::<u8>::from(out))
+    vision::jpeg::encode_rgb(&frame.rgb, rows, quality, scratch)
 }
 
 /// Encodes every frame it receives until the sender is gone.
 pub fn run(frames: Receiver<RawFrame>, out: Sender<Jpeg>, quality: i32) {
-    while let Ok(mut f) = frames.recv() {
-        match encode(&mut f, quality) {
+    let mut scratch = Vec::new();
+    while let Ok(f) = frames.recv() {
+        match encode(&f, quality, &mut scratch) {
             Ok(bytes) => {
                 let jpeg = Jpeg {
                     seq: f.seq,
@@ -111,17 +81,14 @@ mod tests {
     #[test]
     fn a_frame_becomes_a_jpeg_file() {
         let (w, h) = (64u32, 48u32);
-        let mut f = RawFrame {
+        let f = RawFrame {
             seq: 1,
             stamp_ns: 2,
             width_px: w,
             height_px: h,
             rgb: vec![200; (w * h * 3) as usize],
         };
-        let bytes = encode(&mut f, 70).unwrap();
+        let bytes = encode(&f, 70, &mut Vec::new()).unwrap();
         assert_eq!(&bytes[..2], &[0xff, 0xd8], "JPEG SOI marker");
-        let mut px = vec![1, 2, 3];
-        rgb_to_bgr(&mut px);
-        assert_eq!(px, [3, 2, 1]);
     }
 }

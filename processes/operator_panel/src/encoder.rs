@@ -6,12 +6,14 @@ use std::sync::Arc;
 use std::sync::mpsc::Receiver;
 
 use axum::body::Bytes;
-use opencv::core::{Mat, MatTraitConst, Vector};
-use opencv::{imgcodecs, imgproc};
+use opencv::core::{Mat, MatTraitConst};
+use opencv::imgproc;
 use shared_types::FRAME_HEIGHT;
 use tokio::sync::watch;
 
-use crate::core::image::{depth_to_gray, rgb_to_bgr};
+use vision::jpeg::{self, JpegError};
+
+use crate::core::image::depth_to_gray;
 
 /// A frame copied out of shared memory for the encoder.
 #[derive(Debug)]
@@ -41,35 +43,14 @@ pub struct Jpegs {
     pub depth_raw: Vec<u16>,
 }
 
-/// Encoding failed.
-#[derive(Debug, thiserror::Error)]
-#[error("{what}: {reason}")]
-pub struct EncodeError {
-    what: &'static str,
-    reason: String,
-}
+/// Encoding failed, naming the OpenCV call.
+pub type EncodeError = JpegError;
 
 fn cv<T>(what: &'static str, r: opencv::Result<T>) -> Result<T, EncodeError> {
-    r.map_err(|e| EncodeError {
+    r.map_err(|e| JpegError {
         what,
         reason: e.message,
     })
-}
-
-fn jpeg(mat: &Mat, quality: i32) -> Result<Bytes, EncodeError> {
-    let mut out = Vector::<u8>::new();
-    let params = Vector::<i32>::from_slice(&[imgcodecs::IMWRITE_JPEG_QUALITY, quality]);
-    let ok = cv(
-        "imencode",
-        imgcodecs::imencode(".jpg", mat, &mut out, &params),
-    )?;
-    if !ok {
-        return Err(EncodeError {
-            what: "imencode",
-            reason: "OpenCV could not encode the image".into(),
-        });
-    }
-    Ok(Bytes::from(Vec::<u8>::from(out)))
 }
 
 /// Encodes one frame: RGB to BGR, the depth to 8 bits through the JET colour map.
@@ -83,10 +64,7 @@ pub fn encode(
     scratch: &mut Vec<u8>,
 ) -> Result<(Bytes, Bytes), EncodeError> {
     let rows = FRAME_HEIGHT as i32;
-    rgb_to_bgr(&frame.rgb, scratch);
-    let flat = cv("Mat::from_slice", Mat::from_slice(scratch))?;
-    let bgr = cv("Mat::reshape", flat.reshape(3, rows))?;
-    let rgb = jpeg(&cv("Mat::clone", bgr.try_clone())?, quality)?;
+    let rgb = Bytes::from(jpeg::encode_rgb(&frame.rgb, rows, quality, scratch)?);
     depth_to_gray(&frame.depth_raw, scratch);
     let flat = cv("Mat::from_slice", Mat::from_slice(scratch))?;
     let gray = cv("Mat::reshape", flat.reshape(1, rows))?;
@@ -95,7 +73,7 @@ pub fn encode(
         "applyColorMap",
         imgproc::apply_color_map(&gray, &mut colored, imgproc::COLORMAP_JET),
     )?;
-    let depth = jpeg(&colored, quality)?;
+    let depth = Bytes::from(jpeg::encode_mat(&colored, quality)?);
     Ok((rgb, depth))
 }
 

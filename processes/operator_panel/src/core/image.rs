@@ -1,4 +1,4 @@
-//! The camera for people: byte order for the JPEG encoder, the raw disparity as an 8-bit image
+//! The camera for people: the raw disparity as an 8-bit image
 //! for the colour map, and what the mouse points at (pixel, depth, world x, y, z from the
 //! camera's calibration).
 
@@ -10,15 +10,6 @@ use vision::Calibration;
 pub const NEAR_RAW: u16 = 400;
 /// See [`NEAR_RAW`].
 pub const FAR_RAW: u16 = 1050;
-
-/// R, G, B bytes to B, G, R (what OpenCV encodes) into `out`.
-pub fn rgb_to_bgr(rgb: &[u8], out: &mut Vec<u8>) {
-    out.clear();
-    out.reserve(rgb.len());
-    for px in rgb.chunks_exact(3) {
-        out.extend_from_slice(&[px[2], px[1], px[0]]);
-    }
-}
 
 /// Raw disparity to 8 bits for a colour map: near is bright (255), far dark (1), no data 0.
 pub fn depth_to_gray(depth_raw: &[u16], out: &mut Vec<u8>) {
@@ -172,10 +163,8 @@ mod tests {
     use super::*;
 
     #[test]
-    fn bytes_are_swapped_and_depth_is_mapped_near_bright() {
+    fn depth_is_mapped_near_bright() {
         let mut out = Vec::new();
-        rgb_to_bgr(&[1, 2, 3, 4, 5, 6], &mut out);
-        assert_eq!(out, [3, 2, 1, 6, 5, 4]);
         depth_to_gray(&[DEPTH_NO_DATA, NEAR_RAW, FAR_RAW, 0, 2000, 725], &mut out);
         assert_eq!(&out[..5], &[0, 255, 1, 255, 1]);
         assert!(out[5] > 100 && out[5] < 160, "{}", out[5]);

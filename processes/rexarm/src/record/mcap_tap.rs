@@ -13,9 +13,6 @@ use std::thread::JoinHandle;
 
 use anyhow::{Context, anyhow};
 use crossbeam::channel::{self, Receiver, Sender, TrySendError};
-use opencv::core::{Mat, Vector};
-use opencv::imgcodecs;
-use opencv::prelude::*;
 use shared_types::{
     ArmStateV1, ArmStatusV2, BlockDetectionsV1, CameraFrameV1, FRAME_HEIGHT, FrameSource,
     TaskStatusV2,
@@ -134,24 +131,10 @@ pub struct Tap {
     pub lost: u64,
 }
 
-/// Encodes RGB bytes as a JPEG of `quality` (OpenCV, which wants BGR).
+/// Encodes RGB bytes as a JPEG of `quality`.
 pub fn jpeg(rgb: &[u8], quality: u8, scratch: &mut Vec<u8>) -> Result<Vec<u8>, String> {
-    scratch.clear();
-    scratch.extend(rgb.chunks_exact(3).flat_map(|p| [p[2], p[1], p[0]]));
-    let cv = |what: &str, e: opencv::Error| format!("{what}: {e}");
-    let flat = Mat::from_slice(scratch).map_err(|e| cv("Mat::from_slice", e))?;
-    let bgr = flat
-        .reshape(3, FRAME_HEIGHT as i32)
-        .map_err(|e| cv("Mat::reshape", e))?
-        .try_clone()
-        .map_err(|e| cv("Mat::clone", e))?;
-    let mut out = Vector::<u8>::new();
-    let params = Vector::<i32>::from_slice(&[imgcodecs::IMWRITE_JPEG_QUALITY, i32::from(quality)]);
-    match imgcodecs::imencode(".jpg", &bgr, &mut out, &params) {
-        Ok(true) => Ok(out.to_vec()),
-        Ok(false) => Err("imencode: OpenCV could not encode the image".to_owned()),
-        Err(e) => Err(cv("imencode", e)),
-    }
+    vision::jpeg::encode_rgb(rgb, FRAME_HEIGHT as i32, i32::from(quality), scratch)
+        .map_err(|e| e.to_string())
 }
 
 fn write_all(

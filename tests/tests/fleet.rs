@@ -750,6 +750,25 @@ fn the_supervisor_starts_the_gateway_and_task_commands_reach_the_planner_through
     until_fleet(&addr, &mut set, |v| {
         v["connected"] == true && v["cells"][0]["alive"] == true && v["cells"][0]["fresh"] == true
     });
+    // The gateway's queryable is declared again on the new router a moment after its data
+    // flows: wait until a query reaches it (an unknown command, answered with an error).
+    let start = Instant::now();
+    loop {
+        let replies = session
+            .get("rexarm/S/cmd/jog")
+            .timeout(Duration::from_secs(1))
+            .wait()
+            .unwrap();
+        if replies.recv().is_ok() {
+            break;
+        }
+        assert!(
+            start.elapsed() < Duration::from_secs(15),
+            "the gateway's queryable never came back\n{}",
+            set.child_log("cell_gateway")
+        );
+        std::thread::sleep(Duration::from_millis(100));
+    }
     let (status, v) = panel(&addr, "POST", "/api/fleet/S/dance");
     assert_eq!(status, 422, "{v}");
     let (status, v) = panel(&addr, "POST", "/api/fleet/S/task/pause");

@@ -1,8 +1,11 @@
-//! The fleet test's support (`tests/fleet.rs` only): a throwaway PKI made with the `openssl`
-//! CLI, the users files, the router, and an authenticated zenoh client.
+//! The fleet tests' support (`tests/fleet.rs` and `tests/fleet_set.rs`, each using part of
+//! it): a throwaway PKI made with the `openssl` CLI, the users files, the router, zenoh
+//! clients and what they receive, and the operator panel's HTTP.
 
 // Test support: every failure here is the failing test's panic, with its message.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
+// Two test crates include this file, each using part of it.
+#![allow(dead_code)]
 
 use std::net::TcpListener;
 use std::path::{Path, PathBuf};
